@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Set up agrosim on a fresh machine: Debian packages, a virtual environment in .venv, the package
+# with its test tools. Idempotent; run from anywhere.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+# Debian packages: Mesa's GL and EGL libraries, which MuJoCo's renderer loads.
+DEBIAN_PACKAGES=(libegl1 libgl1)
+missing=()
+for pkg in "${DEBIAN_PACKAGES[@]}"; do
+  dpkg -s "$pkg" >/dev/null 2>&1 || missing+=("$pkg")
+done
+if ((${#missing[@]})); then
+  if [ "$(id -u)" = 0 ]; then
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}" >/dev/null
+  else
+    sudo apt-get update -qq && sudo DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}" >/dev/null
+  fi
+fi
+
+PYTHON=${PYTHON:-python3}
+[ -x .venv/bin/python ] || "$PYTHON" -m venv .venv
+.venv/bin/python -m pip install --quiet --upgrade pip
+.venv/bin/python -m pip install --quiet -e '.[test]'

@@ -1,0 +1,153 @@
+"""MuJoCo engine: ``models/agrorobot.xml`` stepped with its actuators fed the IK command.
+
+The drive actuators receive θ_cmd (position actuators) and θ̇_cmd (velocity actuators, for the
+``relative`` damper reading) from the path's inverse kinematics. MuJoCo holds a control constant
+over a step, so each step's control is the command at the middle of the step: this makes the
+step's impulse second-order accurate in the step (a command taken at the start of the step lags
+by half a step, which costs ~1 mm of error at variant III's speeds).
+
+All steps run in one ``mujoco.rollout`` call with precomputed controls; P is read from the
+``framepos`` sensor of site ``P``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+from agrosim.command import DriveCommand
+from agrosim.drives import configure_mujoco
+from agrosim.engines.grid import DEFAULT_SAMPLE_PERIOD_S, sample_times, steps_per_sample
+from agrosim.errors import SimulationError
+from agrosim.model import load_mujoco, model_path, parameters_from_model
+from agrosim.result import SimulationResult
+from agrosim.scenario import Scenario
+
+Integrator = Literal["RK4", "implicitfast", "Euler", "implicit"]
+DEFAULT_INTEGRATOR: Integrator = "RK4"
+DEFAULT_TIMESTEP_S = 2.5e-4
+"""Default step [s]: with RK4 the max |Δp| then agrees with the analytic engine to < 2 µm."""
+
+ControlTiming = Literal["midpoint", "start"]
+
+
+def prepare_model(
+    scenario: Scenario,
+    path: str | Path | None = None,
+    timestep_s: float = DEFAULT_TIMESTEP_S,
+    integrator: Integrator = DEFAULT_INTEGRATOR,
+) -> mujoco.MjModel:
+    """Compile the arm and set its drives, integrator and step for ``scenario``."""
+    m = load_mujoco(path)
+    arm = parameters_from_model(m, str(path or model_path()))
+    k, c = scenario.drive_parameters(arm)
+    configure_mujoco(m, k, c, scenario.damping)
+    m.opt.timestep = timestep_s
+    m.opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
+    return m
+
+
+def static_equilibrium_mujoco(m: mujoco.MjModel, q_cmd: np.ndarray) -> np.ndarray:
+    """Link angles at rest with the springs commanded to ``q_cmd`` [rad], from MuJoCo's gravity.
+
+    Fixed-point iteration θ ← θ_cmd − G(θ)/k with G = ``qfrc_bias`` at zero velocity; it contracts
+    by |∂G/∂θ|/k ≈ 4e-3 per iteration for this arm.
+    """
+    d = mujoco.MjData(m)
+    kp = m.actuator_gainprm[:3, 0].copy()
+    q = q_cmd.copy()
+    for _ in range(100):
+        d.qpos[:] = q
+        d.qvel[:] = 0
+        mujoco.mj_forward(m, d)  # qfrc_bias at rest is the gravity torque
+        q_new = q_cmd - d.qfrc_bias / kp
+        if np.max(np.abs(q_new - q)) < 1e-15:
+            return q_new
+        q = q_new
+    return q
+
+
+def simulate_mujoco(
+    scenario: Scenario,
+    path: str | Path | None = None,
+    timestep_s: float = DEFAULT_TIMESTEP_S,
+    integrator: Integrator = DEFAULT_INTEGRATOR,
+    sample_period_s: float = DEFAULT_SAMPLE_PERIOD_S,
+    control_timing: ControlTiming = "midpoint",
+) -> SimulationResult:
+    """Simulate ``scenario`` in MuJoCo.
+
+    Args:
+        scenario: What to simulate.
+        path: MJCF file of the arm (default ``models/agrorobot.xml``).
+        timestep_s: Integration step [s].
+        integrator: MuJoCo integrator name.
+        sample_period_s: Output spacing [s], a multiple of the step.
+        control_timing: ``midpoint`` (default) or ``start`` of each step for the held command.
+
+    Returns:
+        The sampled time series.
+    """
+    m = prepare_model(scenario, path, timestep_s, integrator)
+    arm = parameters_from_model(m)
+    scenario.check(arm)
+    stride = steps_per_sample(sample_period_s, timestep_s)
+    t_out = sample_times(scenario.end_time_s, sample_period_s)
+    # One step more than the samples need: the framepos sensor reads P before each step, so the
+    # last sample's P comes from the extra step's sensor reading.
+    nstep = (t_out.size - 1) * stride + 1
+    offset = 0.5 if control_timing == "midpoint" else 0.0
+    t_ctrl = timestep_s * (np.arange(nstep) + offset)
+    q_ctrl, qd_ctrl = DriveCommand(scenario, arm).sample(t_ctrl)
+    control = np.concatenate([q_ctrl, qd_ctrl], axis=-1)[None]  # (1, nstep, nu)
+
+    p_cmd, q_cmd, _, _ = scenario.reference(arm, t_out)
+    q0 = (
+        static_equilibrium_mujoco(m, q_cmd[0])
+        if scenario.initial == "equilibrium"
+        else q_cmd[0].copy()
+    )
+    d = mujoco.MjData(m)
+    d.qpos[:] = q0
+    d.qvel[:] = 0
+    d.ctrl[:] = control[0, 0]
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state0 = np.empty(mujoco.mj_stateSize(m, spec))
+    mujoco.mj_getState(m, d, state0, spec)
+    state, sensordata = rollout.rollout(m, d, state0[None], control)
+    _check_warnings(d, state)
+    # FULLPHYSICS state: [time, qpos (3), qvel (3), ...]; state[0, i] is after step i, while
+    # sensordata[0, i] is P at the start of step i (time i·dt).
+    q = np.vstack([q0, state[0, stride - 1 : nstep - 1 : stride, 1:4]])
+    p = sensordata[0, ::stride, :3]
+    settings = {
+        "integrator": integrator,
+        "timestep_s": timestep_s,
+        "sample_period_s": sample_period_s,
+        "control_timing": control_timing,
+        "stiffness_nm_per_rad": m.actuator_gainprm[:3, 0].tolist(),
+        "damping_nms_per_rad": scenario.drive_parameters(arm)[1].tolist(),
+        "mujoco_version": mujoco.__version__,
+    }
+    return SimulationResult("mujoco", scenario, t_out, p_cmd, p, q_cmd, q, settings)
+
+
+def _check_warnings(d: mujoco.MjData, state: np.ndarray) -> None:
+    """Raise on any MuJoCo warning or a non-finite state."""
+    for i in range(mujoco.mjtWarning.mjNWARNING):
+        if d.warning[i].number > 0:
+            name = mujoco.mjtWarning(i).name
+            raise SimulationError(
+                f"MuJoCo warned {name} ({d.warning[i].number} times, last info "
+                f"{d.warning[i].lastinfo}); the simulation is not trustworthy"
+            )
+    if not np.all(np.isfinite(state)):
+        bad = int(np.argmax(~np.isfinite(state[0]).all(axis=-1)))
+        raise SimulationError(
+            f"the simulation diverged (non-finite state) at t = "
+            f"{state[0, bad, 0]:.6g} s; reduce the timestep or check k and c"
+        )

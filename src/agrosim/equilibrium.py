@@ -1,0 +1,45 @@
+"""Static equilibrium of the compliant arm: k(θ_cmd − θ) = G(θ), at rest under gravity."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from agrosim.dynamics import gravity, gravity_jacobian
+from agrosim.errors import SimulationError
+from agrosim.model import ArmParameters
+
+TOLERANCE_NM = 1e-10
+"""Largest residual |k(θ_cmd − θ) − G(θ)| accepted [N·m]."""
+
+
+def static_equilibrium(
+    arm: ArmParameters, q_cmd: ArrayLike, stiffness: ArrayLike
+) -> NDArray[np.float64]:
+    """Link angles at rest under gravity with the drives commanded to ``q_cmd``.
+
+    Newton's method on f(θ) = k(θ_cmd − θ) − G(θ), started from θ_cmd; the drive springs are
+    three orders of magnitude stiffer than gravity's stiffness ∂G/∂θ, so it converges in a few
+    steps.
+
+    Args:
+        arm: Arm parameters.
+        q_cmd: Commanded angles (3,) [rad].
+        stiffness: k per joint [N·m/rad].
+
+    Returns:
+        θ (3,) [rad] with residual below :data:`TOLERANCE_NM`.
+    """
+    q_cmd = np.asarray(q_cmd, dtype=float)
+    k = np.broadcast_to(np.asarray(stiffness, dtype=float), (3,))
+    q = q_cmd.copy()
+    for _ in range(50):
+        f = k * (q_cmd - q) - gravity(arm, q)
+        if np.max(np.abs(f)) < TOLERANCE_NM:
+            return q
+        jac = -np.diag(k) - gravity_jacobian(arm, q)
+        q = q - np.linalg.solve(jac, f)
+    raise SimulationError(
+        f"static equilibrium for command {q_cmd.tolist()} rad did not converge; "
+        f"is the stiffness {k.tolist()} N·m/rad far too low?"
+    )

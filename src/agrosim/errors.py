@@ -1,0 +1,28 @@
+"""The one exception family of agrosim.
+
+Every error a user can cause (a point out of reach, a bad speed, a malformed file) is raised as an
+:class:`AgrosimError` whose message is one line naming the bad value, the allowed range and, where
+it helps, what to do. The command line prints that line and exits with code 2.
+"""
+
+from __future__ import annotations
+
+
+class AgrosimError(Exception):
+    """Base class of every error agrosim raises on bad input or a failed run."""
+
+
+class ModelError(AgrosimError):
+    """The model file is missing, malformed, or not the arm agrosim expects."""
+
+
+class WorkspaceError(AgrosimError):
+    """A point is outside the reachable workspace, or at a pose where IK is undefined."""
+
+
+class ScenarioError(AgrosimError):
+    """A scenario parameter is out of its allowed range or of the wrong type."""
+
+
+class SimulationError(AgrosimError):
+    """A simulation diverged or MuJoCo raised a warning."""
