@@ -1,0 +1,32 @@
+"""The README's commands and numbers are the ones the project runs and prints now."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from agrosim.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+README = (ROOT / "README.md").read_text()
+
+
+def _bash_blocks() -> list[str]:
+    return re.findall(r"```bash\n(.*?)\n```", README, flags=re.S)
+
+
+def test_readme_has_two_setup_commands_and_ci_runs_the_test_one():
+    blocks = _bash_blocks()
+    assert len(blocks) == 2
+    ci = (ROOT / ".ci" / "run").read_text()
+    assert blocks[1].strip() in ci
+
+
+def test_readme_example_output_is_what_the_code_prints(capsys, tmp_path):
+    block = re.search(r"```console\n\$ agrosim (.*?)\n(.*?)\n```", README, flags=re.S)
+    assert block is not None
+    args = block.group(1).split()
+    args[args.index("--out") + 1] = str(tmp_path / "III")
+    assert main(args) == 0
+    printed = capsys.readouterr().out.replace(str(tmp_path / "III"), "results/III")
+    assert printed.strip() == block.group(2).strip()
