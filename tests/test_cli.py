@@ -12,8 +12,9 @@ from agrosim.cli import main
 
 
 def run(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "agrosim.cli", *args], capture_output=True,
-                          text=True, check=False)
+    return subprocess.run(
+        [sys.executable, "-m", "agrosim.cli", *args], capture_output=True, text=True, check=False
+    )
 
 
 def test_simulate_variant_iii_writes_its_files(tmp_path):
@@ -21,11 +22,16 @@ def test_simulate_variant_iii_writes_its_files(tmp_path):
     r = run("simulate", "--variant", "III", "--engine", "mujoco", "--out", str(out))
     assert r.returncode == 0, r.stderr
     assert "max |Δp| during motion" in r.stdout
-    assert sorted(p.name for p in out.iterdir()) == ["errors.png", "summary.json",
-                                                      "timeseries.csv"]
+    assert sorted(p.name for p in out.iterdir()) == ["errors.png", "summary.json", "timeseries.csv"]
     s = json.loads((out / "summary.json").read_text())
-    for key in ("engine", "scenario", "duration_s", "max_abs_error_motion_m",
-                "max_abs_error_all_m", "final_error_m"):
+    for key in (
+        "engine",
+        "scenario",
+        "duration_s",
+        "max_abs_error_motion_m",
+        "max_abs_error_all_m",
+        "final_error_m",
+    ):
         assert key in s
     assert s["engine"] == "mujoco" and s["scenario"]["vmax_mps"] == 3.71
     assert s["scenario"]["stiffness_nm_per_rad"] == [25000.0] * 3

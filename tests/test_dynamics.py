@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from tests.conftest import random_joint_angles
 
 from agrosim.dynamics import (
     christoffel,
@@ -12,7 +13,6 @@ from agrosim.dynamics import (
     mass_matrix,
     mass_matrix_derivative,
 )
-from tests.conftest import random_joint_angles
 
 
 def test_mass_matrix_symmetric_positive_definite(arm):
@@ -51,21 +51,25 @@ def test_gravity_of_horizontal_arm_by_hand(arm):
 
 
 def test_gravity_is_gradient_of_potential(arm):
-    def V(q):
-        return arm.g * (arm.m2 * arm.r2 * np.sin(q[..., 1])
-                        + arm.m3 * (arm.l2 * np.sin(q[..., 1]) + arm.r3 * np.sin(q[..., 1]
-                                                                               + q[..., 2])))
+    def potential(q):
+        return arm.g * (
+            arm.m2 * arm.r2 * np.sin(q[..., 1])
+            + arm.m3 * (arm.l2 * np.sin(q[..., 1]) + arm.r3 * np.sin(q[..., 1] + q[..., 2]))
+        )
 
     q = random_joint_angles(np.random.default_rng(8), 200)
     h = 1e-6
     for k in range(3):
         e = np.zeros(3)
         e[k] = h
-        np.testing.assert_allclose(gravity(arm, q)[:, k], (V(q + e) - V(q - e)) / (2 * h),
-                                   atol=1e-7)
-        np.testing.assert_allclose(gravity_jacobian(arm, q)[..., k],
-                                   (gravity(arm, q + e) - gravity(arm, q - e)) / (2 * h),
-                                   atol=1e-6)
+        np.testing.assert_allclose(
+            gravity(arm, q)[:, k], (potential(q + e) - potential(q - e)) / (2 * h), atol=1e-7
+        )
+        np.testing.assert_allclose(
+            gravity_jacobian(arm, q)[..., k],
+            (gravity(arm, q + e) - gravity(arm, q - e)) / (2 * h),
+            atol=1e-6,
+        )
 
 
 @pytest.mark.parametrize("seed", [0, 1])
@@ -78,13 +82,23 @@ def test_kinetic_energy_matches_link_velocities(arm, seed):
     t2, t23 = q[:, 1], q[:, 1] + q[:, 2]
     w1, w2, w23 = qd[:, 0], qd[:, 1], qd[:, 1] + qd[:, 2]
     rho3 = arm.l2 * np.cos(t2) + arm.r3 * np.cos(t23)
-    v3sq = (rho3 * w1) ** 2 + (arm.l2 * w2) ** 2 + (arm.r3 * w23) ** 2 + 2 * arm.l2 * arm.r3 * w2 \
-        * w23 * np.cos(q[:, 2])
-    T = (0.5 * arm.J_Y1 * w1**2
-         + 0.5 * arm.m2 * ((arm.r2 * np.cos(t2) * w1) ** 2 + (arm.r2 * w2) ** 2)
-         + 0.5 * (arm.J_X2 * (np.sin(t2) * w1) ** 2 + arm.J_Z2 * w2**2
-                  + arm.J_Y2 * (np.cos(t2) * w1) ** 2)
-         + 0.5 * arm.m3 * v3sq
-         + 0.5 * (arm.J_X3 * (np.sin(t23) * w1) ** 2 + arm.J_Z3 * w23**2
-                  + arm.J_Y3 * (np.cos(t23) * w1) ** 2))
+    v3sq = (
+        (rho3 * w1) ** 2
+        + (arm.l2 * w2) ** 2
+        + (arm.r3 * w23) ** 2
+        + 2 * arm.l2 * arm.r3 * w2 * w23 * np.cos(q[:, 2])
+    )
+    T = (
+        0.5 * arm.J_Y1 * w1**2
+        + 0.5 * arm.m2 * ((arm.r2 * np.cos(t2) * w1) ** 2 + (arm.r2 * w2) ** 2)
+        + 0.5
+        * (arm.J_X2 * (np.sin(t2) * w1) ** 2 + arm.J_Z2 * w2**2 + arm.J_Y2 * (np.cos(t2) * w1) ** 2)
+        + 0.5 * arm.m3 * v3sq
+        + 0.5
+        * (
+            arm.J_X3 * (np.sin(t23) * w1) ** 2
+            + arm.J_Z3 * w23**2
+            + arm.J_Y3 * (np.cos(t23) * w1) ** 2
+        )
+    )
     np.testing.assert_allclose(T_M, T, rtol=1e-12)

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from tests.conftest import random_joint_angles
 
 from agrosim.errors import WorkspaceError
 from agrosim.kinematics import forward, inverse, jacobian, jacobian_dot, joint_motion
 from agrosim.scenario import variant
-from tests.conftest import random_joint_angles
 
 
 @pytest.mark.parametrize("branch", ["up", "down"])
@@ -38,10 +38,12 @@ def test_known_pose(arm):
     # Stretched horizontally along +x: P = (2, 0, 1). Turned to +y, link 2 up, link 3 level:
     # P = (0, 1, 2). Both by hand from Fig. 1's geometry.
     np.testing.assert_allclose(forward(arm, [0, 0, 0]), [2, 0, 1], atol=1e-15)
-    np.testing.assert_allclose(forward(arm, [np.pi / 2, np.pi / 2, -np.pi / 2]), [0, 1, 2],
-                               atol=1e-15)
-    np.testing.assert_allclose(inverse(arm, [0, 1, 2]), [np.pi / 2, np.pi / 2, -np.pi / 2],
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        forward(arm, [np.pi / 2, np.pi / 2, -np.pi / 2]), [0, 1, 2], atol=1e-15
+    )
+    np.testing.assert_allclose(
+        inverse(arm, [0, 1, 2]), [np.pi / 2, np.pi / 2, -np.pi / 2], atol=1e-12
+    )
 
 
 def _fd(f, x, h=1e-6):

@@ -5,11 +5,11 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
+from tests.conftest import random_joint_angles
 
 from agrosim.errors import ModelError
 from agrosim.kinematics import forward
 from agrosim.model import load_mujoco, load_parameters, model_path
-from tests.conftest import random_joint_angles
 
 
 def test_parameters_are_the_papers(arm):

@@ -21,8 +21,10 @@ STEPS_S = (1e-3, 5e-4, 2.5e-4, 1.25e-4)
 def main() -> None:
     cases = [variant(v, damping=d) for v in TABLE1_VARIANTS for d in ("relative", "absolute")]
     reference = [simulate_analytic(s) for s in cases]
-    print(f"{'integrator':14s}{'step [ms]':>10s}{'max gap [µm]':>14s}{'worst case':>18s}"
-          f"{'time [s]':>10s}")
+    print(
+        f"{'integrator':14s}{'step [ms]':>10s}{'max gap [µm]':>14s}{'worst case':>18s}"
+        f"{'time [s]':>10s}"
+    )
     for integrator in INTEGRATORS:
         for dt in STEPS_S:
             t0 = time.perf_counter()
@@ -31,8 +33,9 @@ def main() -> None:
             gaps = [np.abs(r.error - a.error).max() for r, a in zip(runs, reference, strict=True)]
             worst = int(np.argmax(gaps))
             label = f"{cases[worst].name}/{cases[worst].damping}"
-            print(f"{integrator:14s}{dt * 1e3:10.3g}{1e6 * gaps[worst]:14.4f}{label:>18s}"
-                  f"{wall:10.2f}")
+            print(
+                f"{integrator:14s}{dt * 1e3:10.3g}{1e6 * gaps[worst]:14.4f}{label:>18s}{wall:10.2f}"
+            )
 
 
 if __name__ == "__main__":

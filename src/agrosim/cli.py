@@ -113,6 +113,29 @@ def cmd_simulate(a: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_validate(a: argparse.Namespace) -> int:
+    """Run the Pinocchio audit and write the errata table."""
+    from agrosim.output import check_output_dir
+    from agrosim.validate import write_validation
+
+    check_output_dir(a.out)
+    report = write_validation(a.out, a.model)
+    width = max(len(it["id"]) for it in report["items"])
+    for it in report["items"]:
+        print(
+            f"{it['id']:<{width}}  {it['status']:<9s}  max rel error {it['max_rel_error']:.2e}"
+            + (f"  (corrected: {it['corrected_max_rel_error']:.2e})" if it["corrected"] else "")
+        )
+    worst = max(
+        v["max_rel"]
+        for k, v in report["three_way"]["pairs"].items()
+        if not k.startswith("file_vs_paper")
+    )
+    print(f"three-way agreement (MuJoCo, analytic vs Pinocchio; M, G, h): max rel {worst:.2e}")
+    print(f"wrote {Path(a.out) / 'pinocchio_check.json'}, pinocchio_check.md")
+    return 0
+
+
 def format_table(summary: dict[str, Any]) -> str:
     """The short table of max errors that ``simulate`` prints, in [mm]."""
     rows = [
@@ -157,6 +180,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", metavar="DIR", help="write timeseries.csv, summary.json, errors.png")
     p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("validate", help="audit the paper's equations with Pinocchio")
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        required=True,
+        help="write pinocchio_check.json and pinocchio_check.md",
+    )
+    p.set_defaults(func=cmd_validate)
     return parser
 
 

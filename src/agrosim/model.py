@@ -158,6 +158,16 @@ def parameters_from_model(m: mujoco.MjModel, source: str = "<model>") -> ArmPara
         source,
         "gravity must point along -z",
     )
+    _check(
+        np.all(m.dof_armature == 0) and np.all(m.dof_frictionloss == 0),
+        source,
+        "joints must have no armature and no friction loss (the paper's model has neither)",
+    )
+    _check(
+        np.all(m.jnt_stiffness == 0),
+        source,
+        "joint stiffness must be 0; the drive spring is the position actuator's kp",
+    )
     k, c = [], []
     for s, d, j in zip(SPRINGS, DAMPERS, JOINTS, strict=True):
         a_s, a_d = ids[s], ids[d]
