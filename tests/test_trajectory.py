@@ -58,3 +58,21 @@ def test_bad_speed_or_acceleration(bad):
 def test_zero_length_path():
     with pytest.raises(ScenarioError, match="same point"):
         LinePath((0.5, 0.5, 0), (0.5, 0.5, 0), 1.0, 1.0)
+
+
+def test_sine_profile_keeps_the_limits_and_is_smooth():
+    from agrosim.trajectory import SinusoidalProfile
+
+    prof = SinusoidalProfile(L_TABLE1, 3.71, 18.551)
+    t = np.linspace(0, prof.duration_s, 40001)
+    s, sd, sdd = prof.evaluate(t)
+    assert s[-1] == pytest.approx(L_TABLE1, abs=1e-12)
+    assert sd.max() == pytest.approx(3.71, rel=1e-9)
+    assert np.abs(sdd).max() == pytest.approx(18.551, rel=1e-6)
+    assert prof.accel_time_s == pytest.approx(2 * 3.71 / 18.551)
+    assert np.abs(np.diff(sdd)).max() < 1e-2  # acceleration is continuous
+    np.testing.assert_allclose(np.gradient(s, t), sd, atol=1e-6)
+    np.testing.assert_allclose(np.gradient(sd, t), sdd, atol=1e-3)
+    short = SinusoidalProfile(0.1, 5.0, 10.0)
+    assert short.peak_speed_mps == pytest.approx(np.sqrt(0.1 * 10 / 2))
+    assert short.evaluate(np.array([short.duration_s]))[0][0] == pytest.approx(0.1)

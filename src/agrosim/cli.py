@@ -48,6 +48,9 @@ def _scenario_args(p: argparse.ArgumentParser) -> None:
         choices=("equilibrium", "undeflected"),
         help="initial state (default equilibrium)",
     )
+    g.add_argument(
+        "--profile", choices=("trapezoid", "sine"), help="speed profile (default trapezoid)"
+    )
 
 
 FLAG_FIELDS = {
@@ -61,6 +64,7 @@ FLAG_FIELDS = {
     "tail": "tail_s",
     "branch": "branch",
     "initial": "initial",
+    "profile": "profile",
 }
 
 
@@ -103,7 +107,7 @@ def cmd_simulate(a: argparse.Namespace) -> int:
         r = simulate_analytic(s, a.model, equations=a.equations)
         how = f"DOP853, {a.equations} equations"
     print(
-        f"variant {s.name} · engine {r.engine} ({how}) · damping {s.damping} · "
+        f"variant {s.name} · engine {r.engine} ({how}) · damping {s.damping} · {s.profile} · "
         f"T = {r.duration_s:.4f} s + tail {s.tail_s:g} s"
     )
     print(format_table(r.summary()))

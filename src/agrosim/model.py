@@ -95,6 +95,22 @@ class ArmParameters:
     damping: tuple[float, float, float]
     """Drive damping coefficient c per joint [N·m·s/rad]."""
 
+    def with_payload(self, mass_kg: float) -> ArmParameters:
+        """Copy with a point mass ``mass_kg`` [kg] at P, merged into link 3.
+
+        The merged link keeps its axial inertia; its centre of mass moves to
+        r3' = (m3 r3 + m_p l3) / (m3 + m_p) and its transverse inertias gain the parallel-axis
+        terms m3 (r3' − r3)² + m_p (l3 − r3')².
+        """
+        from dataclasses import replace
+
+        if not (np.isfinite(mass_kg) and mass_kg >= 0):
+            raise ModelError(f"payload = {mass_kg!r} kg is not allowed; it must be finite and >= 0")
+        m = self.m3 + mass_kg
+        r = (self.m3 * self.r3 + mass_kg * self.l3) / m
+        shift = self.m3 * (r - self.r3) ** 2 + mass_kg * (self.l3 - r) ** 2
+        return replace(self, m3=m, r3=r, J_Y3=self.J_Y3 + shift, J_Z3=self.J_Z3 + shift)
+
     def with_axial_inertia(self, value: float) -> ArmParameters:
         """Copy with J_X2 = J_X3 = ``value`` [kg·m²] (0 gives the paper's exact model)."""
         from dataclasses import replace
@@ -216,3 +232,18 @@ def load_parameters(path: str | Path | None = None) -> ArmParameters:
     """Read the arm's parameters from an MJCF file (default the shipped model)."""
     path = Path(path) if path is not None else model_path()
     return parameters_from_model(load_mujoco(path), str(path))
+
+
+def stack_parameters(arms: list[ArmParameters]) -> ArmParameters:
+    """One :class:`ArmParameters` whose fields are arrays (B,) over a batch of arms.
+
+    The dynamics and kinematics functions broadcast such fields against (B, 3) joint arrays, so
+    a batch of differently loaded arms is evaluated in one call.
+    """
+    from dataclasses import fields
+
+    values = {}
+    for f in fields(ArmParameters):
+        column = np.array([getattr(a, f.name) for a in arms], dtype=float)
+        values[f.name] = column
+    return ArmParameters(**values)

@@ -19,7 +19,7 @@ from agrosim.drives import DAMPING_READINGS, DEFAULT_DAMPING, DampingReading
 from agrosim.errors import ScenarioError
 from agrosim.kinematics import Branch, check_reachable, joint_motion
 from agrosim.model import ArmParameters
-from agrosim.trajectory import LinePath
+from agrosim.trajectory import PROFILES, LinePath
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -65,6 +65,8 @@ class Scenario:
     """Settling time after the motion [s]."""
     branch: Branch = "up"
     """IK branch of eq. (8): ``up`` (printed ``+``) or ``down``."""
+    profile: str = "trapezoid"
+    """Speed profile along the path: ``trapezoid`` (constant-acceleration ramps) or ``sine``."""
     initial: InitialState = "equilibrium"
     """Initial state: at rest in static equilibrium under gravity, or undeflected (θ = θ_cmd)."""
     name: str = "custom"
@@ -91,12 +93,13 @@ class Scenario:
         _choice("damping", self.damping, DAMPING_READINGS)
         _choice("branch", self.branch, ("up", "down"))
         _choice("initial", self.initial, INITIAL_STATES)
-        LinePath(self.start_m, self.end_m, self.vmax_mps, self.amax_mps2)  # validates the path
+        _choice("profile", self.profile, tuple(PROFILES))
+        self.path  # noqa: B018 -- constructing the path validates it
 
     @property
     def path(self) -> LinePath:
         """The commanded straight line with its speed profile."""
-        return LinePath(self.start_m, self.end_m, self.vmax_mps, self.amax_mps2)
+        return LinePath(self.start_m, self.end_m, self.vmax_mps, self.amax_mps2, self.profile)
 
     @property
     def duration_s(self) -> float:
@@ -202,7 +205,7 @@ def load_scenario(path: str | Path) -> Scenario:
             f"scenario file {str(path)!r} has unknown key(s) {', '.join(unknown)};"
             f" allowed: {', '.join(sorted(SCENARIO_KEYS))}"
         )
-    for key in ("damping", "branch", "initial", "name", "variant"):
+    for key in ("damping", "branch", "initial", "profile", "name", "variant"):
         if key in data and not isinstance(data[key], str):
             raise ScenarioError(
                 f"scenario file {str(path)!r}: {key} = {data[key]!r} must be a string"

@@ -1,9 +1,10 @@
-"""The commanded path of P: a straight line with a trapezoidal speed profile (Table 1).
+"""The commanded path of P: a straight line with a speed profile (Table 1).
 
 The paper gives, per variant, the start and end of P, the maximum speed V_max and the maximum
 acceleration a_P. The plain reading is a constant-acceleration trapezoid: accelerate at a_max up
 to v_max, cruise, brake at a_max; when the segment is too short to reach v_max the profile is a
-triangle with peak speed √(L a_max).
+triangle with peak speed √(L a_max). A smoother reading with the same limits, sin² acceleration
+ramps, is the alternative (``profile = "sine"``).
 """
 
 from __future__ import annotations
@@ -24,10 +25,10 @@ def _positive(name: str, value: float, unit: str) -> float:
 
 
 @dataclass(frozen=True)
-class TrapezoidalProfile:
-    """Arc length s(t) along a segment of length L with speed limit v_max and acceleration a_max.
+class SpeedProfile:
+    """Arc length s(t) along a segment of length L: ramp up, cruise at v_max, brake, symmetric.
 
-    Fields are validated: all must be finite and positive.
+    Subclasses give the ramp's shape. Fields are validated: all must be finite and positive.
     """
 
     length_m: float
@@ -44,23 +45,28 @@ class TrapezoidalProfile:
 
     @property
     def peak_speed_mps(self) -> float:
-        """Speed reached at the end of the acceleration phase [m/s] (< v_max for a triangle)."""
-        return min(self.vmax_mps, float(np.sqrt(self.length_m * self.amax_mps2)))
+        """Speed reached at the end of the ramp [m/s] (< v_max when the segment is too short)."""
+        raise NotImplementedError
 
     @property
     def accel_time_s(self) -> float:
-        """Duration of the acceleration phase (and of braking) [s]."""
-        return self.peak_speed_mps / self.amax_mps2
+        """Duration of the ramp-up (and of braking) [s]."""
+        raise NotImplementedError
+
+    def ramp(self, tau: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+        """(s [m], ṡ [m/s], s̈ [m/s²]) at time τ ∈ [0, accel_time_s] into the ramp-up."""
+        raise NotImplementedError
 
     @property
     def duration_s(self) -> float:
         """Total motion time T [s]."""
-        v, ta = self.peak_speed_mps, self.accel_time_s
-        return 2 * ta + (self.length_m - v * ta) / v
+        ta = self.accel_time_s
+        s_ramp = float(self.ramp(np.array(ta))[0])
+        return 2 * ta + (self.length_m - 2 * s_ramp) / self.peak_speed_mps
 
     @property
     def breakpoints_s(self) -> tuple[float, float, float]:
-        """Times where the acceleration jumps: end of ramp-up, start of braking, end [s]."""
+        """Times where the motion changes phase: end of ramp-up, start of braking, end [s]."""
         T, ta = self.duration_s, self.accel_time_s
         return ta, T - ta, T
 
@@ -75,23 +81,68 @@ class TrapezoidalProfile:
             (s [m], ds/dt [m/s], d²s/dt² [m/s²]), each shaped like ``t``.
         """
         t = np.asarray(t, dtype=float)
-        a, v, ta = self.amax_mps2, self.peak_speed_mps, self.accel_time_s
-        T = self.duration_s
+        v, ta, T, L = self.peak_speed_mps, self.accel_time_s, self.duration_s, self.length_m
         tc = np.clip(t, 0.0, T)
-        up = tc < ta
-        down = tc > T - ta
-        tb = T - tc  # time left
-        s = np.where(
-            up,
-            0.5 * a * tc**2,
-            np.where(down, self.length_m - 0.5 * a * tb**2, 0.5 * a * ta**2 + v * (tc - ta)),
-        )
-        sd = np.where(up, a * tc, np.where(down, a * tb, v))
-        sdd = np.where(up, a, np.where(down, -a, 0.0))
+        up, down = tc < ta, tc > T - ta
+        s_up, v_up, a_up = self.ramp(np.clip(tc, 0.0, ta))
+        s_dn, v_dn, a_dn = self.ramp(np.clip(T - tc, 0.0, ta))  # braking mirrors the ramp
+        s_ta = self.ramp(np.array(ta))[0]
+        s = np.where(up, s_up, np.where(down, L - s_dn, s_ta + v * (tc - ta)))
+        sd = np.where(up, v_up, np.where(down, v_dn, v))
+        sdd = np.where(up, a_up, np.where(down, -a_dn, 0.0))
         outside = (t < 0) | (t > T)
-        sd = np.where(outside, 0.0, sd)
-        sdd = np.where(outside, 0.0, sdd)
-        return s, sd, sdd
+        return s, np.where(outside, 0.0, sd), np.where(outside, 0.0, sdd)
+
+
+@dataclass(frozen=True)
+class TrapezoidalProfile(SpeedProfile):
+    """Constant acceleration a_max up to v_max: the plain reading of Table 1.
+
+    A triangle with peak speed √(L a_max) when the segment is too short to reach v_max.
+    """
+
+    @property
+    def peak_speed_mps(self) -> float:  # noqa: D102
+        return min(self.vmax_mps, float(np.sqrt(self.length_m * self.amax_mps2)))
+
+    @property
+    def accel_time_s(self) -> float:  # noqa: D102
+        return self.peak_speed_mps / self.amax_mps2
+
+    def ramp(self, tau: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:  # noqa: D102
+        a = self.amax_mps2
+        return 0.5 * a * tau**2, a * tau, np.full_like(tau, a, dtype=float)
+
+
+@dataclass(frozen=True)
+class SinusoidalProfile(SpeedProfile):
+    """Acceleration a_max sin²(π τ / t_r) on each ramp: continuous acceleration, same limits.
+
+    The ramp lasts t_r = 2 v / a_max (its mean acceleration is a_max / 2); the peak speed is
+    min(v_max, √(L a_max / 2)).
+    """
+
+    @property
+    def peak_speed_mps(self) -> float:  # noqa: D102
+        return min(self.vmax_mps, float(np.sqrt(self.length_m * self.amax_mps2 / 2)))
+
+    @property
+    def accel_time_s(self) -> float:  # noqa: D102
+        return 2 * self.peak_speed_mps / self.amax_mps2
+
+    def ramp(self, tau: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:  # noqa: D102
+        a, tr = self.amax_mps2, self.accel_time_s
+        w = 2 * np.pi / tr
+        s = a * (tau**2 / 4 - (1 - np.cos(w * tau)) / (2 * w**2))
+        v = a * (tau / 2 - np.sin(w * tau) / (2 * w))
+        return s, v, a * np.sin(np.pi * tau / tr) ** 2
+
+
+PROFILES: dict[str, type[SpeedProfile]] = {
+    "trapezoid": TrapezoidalProfile,
+    "sine": SinusoidalProfile,
+}
+"""Speed-profile shapes by name."""
 
 
 @dataclass(frozen=True)
@@ -106,8 +157,14 @@ class LinePath:
     """Maximum speed of P [m/s]."""
     amax_mps2: float
     """Maximum acceleration of P [m/s²]."""
+    profile_kind: str = "trapezoid"
+    """Speed-profile shape, a key of :data:`PROFILES`."""
 
     def __post_init__(self) -> None:
+        if self.profile_kind not in PROFILES:
+            raise ScenarioError(
+                f"profile = {self.profile_kind!r} is unknown; use one of {', '.join(PROFILES)}"
+            )
         for name in ("start_m", "end_m"):
             pt = np.asarray(getattr(self, name), dtype=float)
             if pt.shape != (3,) or not np.isfinite(pt).all():
@@ -133,9 +190,9 @@ class LinePath:
         return np.subtract(self.end_m, self.start_m) / self.length_m
 
     @property
-    def profile(self) -> TrapezoidalProfile:
+    def profile(self) -> SpeedProfile:
         """The speed profile along the segment."""
-        return TrapezoidalProfile(self.length_m, self.vmax_mps, self.amax_mps2)
+        return PROFILES[self.profile_kind](self.length_m, self.vmax_mps, self.amax_mps2)
 
     @property
     def duration_s(self) -> float:

@@ -1,0 +1,56 @@
+"""The batched analytic engine against the per-case engines."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from agrosim.engines import simulate_analytic, simulate_mujoco
+from agrosim.engines.batch import simulate_batch
+from agrosim.scenario import variant
+
+# The batched RK4 at 0.25 ms and MuJoCo at 0.25 ms differ by ~6e-6 of the max error (measured);
+# the sweep requirement is 1e-4.
+MAX_REL = 1e-4
+
+
+def test_batch_matches_mujoco_and_analytic_on_mixed_cases(arm):
+    cases = [
+        variant("III"),
+        variant("II", damping="absolute", profile="sine"),
+        variant("III", stiffness_nm_per_rad=12000.0, damping_nms_per_rad=120.0, tail_s=0.2),
+        variant("III", branch="down", initial="undeflected"),
+    ]
+    r = simulate_batch(cases, arm)
+    for i, s in enumerate(cases):
+        m = simulate_mujoco(s)
+        ref = m.max_abs_error_m(s.duration_s)
+        assert np.abs(r.max_abs_error_motion_m[i] - ref).max() <= MAX_REL * ref.max()
+        assert np.abs(r.max_abs_error_all_m[i] - m.max_abs_error_m()).max() <= MAX_REL * ref.max()
+        np.testing.assert_allclose(r.final_error_m[i], m.error[-1], atol=MAX_REL * ref.max())
+        assert r.duration_s[i] == pytest.approx(s.duration_s)
+
+
+def test_batch_printed_equations_match_the_adaptive_engine(arm):
+    s = variant("III")
+    r = simulate_batch([s], arm, equations="printed")
+    a = simulate_analytic(s, equations="printed")
+    ref = a.max_abs_error_m(s.duration_s)
+    assert np.abs(r.max_abs_error_motion_m[0] - ref).max() <= MAX_REL * ref.max()
+
+
+def test_payload_in_batch_matches_a_heavier_link_three(arm):
+    s = variant("III", tail_s=0.1)
+    r = simulate_batch([s, s], arm, payload_kg=[0.0, 1.0])
+    a = simulate_analytic(s, arm=arm.with_payload(1.0))
+    ref = a.max_abs_error_m(s.duration_s)
+    assert np.abs(r.max_abs_error_motion_m[1] - ref).max() <= MAX_REL * ref.max()
+    assert r.max_abs_error_motion_m[1].max() > r.max_abs_error_motion_m[0].max()
+
+
+def test_payload_merge_by_hand(arm):
+    heavy = arm.with_payload(5.3)  # equal mass at P: centre of mass moves to 3/4 of the link
+    assert heavy.m3 == pytest.approx(10.6)
+    assert heavy.r3 == pytest.approx(0.75)
+    # parallel axis: 5.3 (0.25)² + 5.3 (0.25)² = 0.6625 kg·m²
+    assert heavy.J_Z3 == pytest.approx(0.442 + 0.6625)
