@@ -54,3 +54,32 @@ def test_payload_merge_by_hand(arm):
     assert heavy.r3 == pytest.approx(0.75)
     # parallel axis: 5.3 (0.25)² + 5.3 (0.25)² = 0.6625 kg·m²
     assert heavy.J_Z3 == pytest.approx(0.442 + 0.6625)
+
+
+def test_kernel_terms_match_the_dynamics_module(arm):
+    from tests.conftest import random_joint_angles
+
+    from agrosim.dynamics import terms
+    from agrosim.engines import kernel
+    from agrosim.engines.batch import case_parameters
+
+    rng = np.random.default_rng(11)
+    s = variant("I")
+    for a in (arm, arm.with_payload(0.7)):
+        row = case_parameters(a, np.ones(3), np.ones(3), s)
+        q = random_joint_angles(rng, 200)
+        qd = rng.normal(0, 3, q.shape)
+        for equations in ("derived", "printed"):
+            if equations == "printed" and a is not arm:
+                continue
+            M, h, G = terms(
+                a.with_axial_inertia(0.0) if equations == "printed" else a, q, qd, equations
+            )
+            got = np.array(
+                [
+                    kernel.terms_scalar(row, *qi, *wi, equations == "printed")
+                    for qi, wi in zip(q, qd, strict=True)
+                ]
+            )
+            want = np.column_stack([M[:, 0, 0], M[:, 1, 1], M[:, 1, 2], M[:, 2, 2], h, G[:, 1:]])
+            np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)

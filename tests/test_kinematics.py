@@ -92,3 +92,15 @@ def test_unreachable_and_base_axis_points_raise(arm):
         inverse(arm, [np.nan, 0.0, 0.5])
     with pytest.raises(WorkspaceError, match="singular"):
         joint_motion(arm, [2.0, 0.0, 1.0], [0, 0, 0], [0, 0, 0])
+
+
+def test_closed_form_jacobian_solve_and_determinant(arm):
+    from agrosim.kinematics import jacobian_determinant, jacobian_solve
+
+    rng = np.random.default_rng(9)
+    q = random_joint_angles(rng, 500)
+    rhs = rng.normal(size=q.shape)
+    J = jacobian(arm, q)
+    np.testing.assert_allclose(jacobian_determinant(arm, q), np.linalg.det(J), atol=1e-12)
+    x = jacobian_solve(arm, q, rhs)
+    np.testing.assert_allclose(np.einsum("nij,nj->ni", J, x), rhs, atol=1e-9)

@@ -202,8 +202,7 @@ def joint_motion(
         WorkspaceError: a point is out of reach or at a singular pose.
     """
     q = inverse(arm, p, branch)
-    J = jacobian(arm, q)
-    det = np.linalg.det(J)
+    det = jacobian_determinant(arm, q)
     scale = arm.l2 * arm.l3 * (arm.l2 + arm.l3)
     singular = np.abs(det) < SINGULARITY_TOLERANCE * scale
     if np.any(singular):
@@ -215,10 +214,44 @@ def joint_motion(
             f"keep the path away from the workspace boundary and the base axis"
         )
     v, a = np.asarray(v, dtype=float), np.asarray(a, dtype=float)
-    qd = np.linalg.solve(J, v[..., None])[..., 0]
+    qd = jacobian_solve(arm, q, v)
     Jd = jacobian_dot(arm, q, qd)
-    qdd = np.linalg.solve(J, (a - np.einsum("...ij,...j->...i", Jd, qd))[..., None])[..., 0]
+    qdd = jacobian_solve(arm, q, a - np.einsum("...ij,...j->...i", Jd, qd))
     return q, qd, qdd
+
+
+def jacobian_determinant(arm: ArmParameters, q: ArrayLike) -> NDArray[np.float64]:
+    """Determinant of J(q): −ρ l2 l3 sin θ3 [m³], with ρ the horizontal reach.
+
+    It vanishes on the base axis (ρ = 0) and with the arm stretched or folded (sin θ3 = 0).
+    """
+    q = np.asarray(q, dtype=float)
+    rho = arm.l2 * np.cos(q[..., 1]) + arm.l3 * np.cos(q[..., 1] + q[..., 2])
+    return -rho * arm.l2 * arm.l3 * np.sin(q[..., 2])
+
+
+def jacobian_solve(arm: ArmParameters, q: ArrayLike, rhs: ArrayLike) -> NDArray[np.float64]:
+    """Solve J(q) x = rhs in closed form, (..., 3).
+
+    J's first column is ρ times the azimuthal unit vector e_φ = (−s1, c1, 0), orthogonal to the
+    other two columns, which lie in the arm's plane spanned by e_r = (c1, s1, 0) and e_z. So
+    x1 = rhs·e_φ / ρ, and (x2, x3) solve the 2×2 system [[∂ρ/∂θ2, ∂ρ/∂θ3], [∂z/∂θ2, ∂z/∂θ3]]
+    against (rhs·e_r, rhs_z).
+    """
+    q, rhs = np.asarray(q, dtype=float), np.asarray(rhs, dtype=float)
+    s1, c1 = np.sin(q[..., 0]), np.cos(q[..., 0])
+    s2, c2 = np.sin(q[..., 1]), np.cos(q[..., 1])
+    s23, c23 = np.sin(q[..., 1] + q[..., 2]), np.cos(q[..., 1] + q[..., 2])
+    rho = arm.l2 * c2 + arm.l3 * c23
+    rho2, rho3 = -arm.l2 * s2 - arm.l3 * s23, -arm.l3 * s23
+    z2, z3 = arm.l2 * c2 + arm.l3 * c23, arm.l3 * c23
+    u_phi = -s1 * rhs[..., 0] + c1 * rhs[..., 1]
+    u_r = c1 * rhs[..., 0] + s1 * rhs[..., 1]
+    u_z = rhs[..., 2]
+    det2 = rho2 * z3 - rho3 * z2
+    return np.stack(
+        [u_phi / rho, (z3 * u_r - rho3 * u_z) / det2, (rho2 * u_z - z2 * u_r) / det2], axis=-1
+    )
 
 
 def _fmt(p: NDArray[np.float64]) -> str:

@@ -232,18 +232,3 @@ def load_parameters(path: str | Path | None = None) -> ArmParameters:
     """Read the arm's parameters from an MJCF file (default the shipped model)."""
     path = Path(path) if path is not None else model_path()
     return parameters_from_model(load_mujoco(path), str(path))
-
-
-def stack_parameters(arms: list[ArmParameters]) -> ArmParameters:
-    """One :class:`ArmParameters` whose fields are arrays (B,) over a batch of arms.
-
-    The dynamics and kinematics functions broadcast such fields against (B, 3) joint arrays, so
-    a batch of differently loaded arms is evaluated in one call.
-    """
-    from dataclasses import fields
-
-    values = {}
-    for f in fields(ArmParameters):
-        column = np.array([getattr(a, f.name) for a in arms], dtype=float)
-        values[f.name] = column
-    return ArmParameters(**values)

@@ -1,8 +1,9 @@
 """Batched analytic engine: the verified equations of motion, fixed-step RK4, many cases at once.
 
-Every case of a batch is integrated in lockstep by one vectorised RK4 over arrays (B, 3): the
-drive command is exact at every stage time (precomputed from the path's IK, vectorised over time,
-at the step's start, middle and end), so the scheme is fourth-order. Cases may differ in path,
+Every case is integrated by classic RK4 in the compiled kernel (:mod:`agrosim.engines.kernel`),
+cases in parallel over the cores: the drive command is exact at every stage time (precomputed
+from the path's IK, vectorised over time, at each step's start, middle and end), so the scheme is
+fourth-order. Cases may differ in path,
 speed, stiffness, damping and its reading, and payload; each case stops counting at its own
 end time T + tail. Only the error maxima are kept, never every time series, so memory grows with
 the batch size, not with the number of batches.
@@ -17,17 +18,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from agrosim.command import DriveCommand
-from agrosim.dynamics import Equations, terms
+from agrosim.dynamics import Equations
+from agrosim.engines import kernel
 from agrosim.engines.grid import DEFAULT_SAMPLE_PERIOD_S, sample_times, steps_per_sample
 from agrosim.equilibrium import static_equilibrium
-from agrosim.errors import SimulationError
-from agrosim.kinematics import forward
-from agrosim.model import ArmParameters, load_parameters, stack_parameters
+from agrosim.errors import ScenarioError, SimulationError
+from agrosim.model import ArmParameters, load_parameters
 from agrosim.scenario import Scenario
 
-DEFAULT_BATCH_TIMESTEP_S = 2.5e-4
-"""RK4 step of the batched engine [s]; the max errors then agree with the adaptive engine to
-< 1e-6 relative (tests/test_batch.py)."""
+DEFAULT_BATCH_TIMESTEP_S = 5e-4
+"""RK4 step of the batched engine [s]. Halving it changes the Table 1 maxima by 9e-8 relative
+(measured); the engine agrees with MuJoCo to < 1e-5 relative (tests/test_batch.py)."""
 
 Array = NDArray[np.float64]
 
@@ -71,70 +72,67 @@ def simulate_batch(
     base = arm if arm is not None else load_parameters()
     B = len(scenarios)
     payload = np.zeros(B) if payload_kg is None else np.asarray(payload_kg, dtype=float)
-    arms = [base.with_payload(float(mp)) for mp in payload]
-    batch = stack_parameters(arms)
+    if equations == "printed" and np.any(payload != 0):
+        raise ScenarioError(
+            "the printed equations (1)-(3) assume the paper's links; use "
+            "equations='derived' with a payload"
+        )
+    if equations not in ("derived", "printed"):
+        raise ScenarioError(f"equations {equations!r} is unknown; use 'derived' or 'printed'")
     stride = steps_per_sample(sample_period_s, timestep_s)
     ends = np.array([s.end_time_s for s in scenarios])
-    T = np.array([s.duration_s for s in scenarios])
     t_samples = sample_times(float(ends.max()), sample_period_s)
     nstep = (t_samples.size - 1) * stride
-    # Stage times: step start, middle and end, i.e. every half step.
-    t_half = 0.5 * timestep_s * np.arange(2 * nstep + 1)
-    q_cmd = np.empty((t_half.size, B, 3))
+    t_half = 0.5 * timestep_s * np.arange(2 * nstep + 1)  # RK4 stage times: every half step
+    params = np.empty((B, kernel.N_PARAMS))
+    q0 = np.empty((B, 3))
+    q_cmd = np.empty((B, t_half.size, 3))
     qd_cmd = np.empty_like(q_cmd)
-    p_cmd = np.empty((t_samples.size, B, 3))
-    k = np.empty((B, 3))
-    c = np.empty((B, 3))
-    relative = np.empty((B, 1))
-    q = np.empty((B, 3))
-    for i, (s, a) in enumerate(zip(scenarios, arms, strict=True)):
+    p_cmd = np.empty((B, t_samples.size, 3))
+    for i, s in enumerate(scenarios):
+        a = base.with_payload(float(payload[i]))
         s.check(a)
-        q_cmd[:, i], qd_cmd[:, i] = DriveCommand(s, a).sample(t_half)
-        p_cmd[:, i] = s.path.evaluate(t_samples)[0]
-        k[i], c[i] = s.drive_parameters(a)
-        relative[i] = 1.0 if s.damping == "relative" else 0.0
-        q[i] = (
-            static_equilibrium(a, q_cmd[0, i], k[i]) if s.initial == "equilibrium" else q_cmd[0, i]
+        q_cmd[i], qd_cmd[i] = DriveCommand(s, a).sample(t_half)
+        p_cmd[i] = s.path.evaluate(t_samples)[0]
+        k, c = s.drive_parameters(a)
+        params[i] = case_parameters(a, k, c, s)
+        q0[i] = static_equilibrium(a, q_cmd[i, 0], k) if s.initial == "equilibrium" else q_cmd[i, 0]
+    motion, total, final = np.zeros((B, 3)), np.zeros((B, 3)), np.zeros((B, 3))
+    diverged = np.empty(B)
+    kernel.integrate(
+        params,
+        q0,
+        q_cmd,
+        qd_cmd,
+        p_cmd,
+        timestep_s,
+        stride,
+        equations == "printed",
+        motion,
+        total,
+        final,
+        diverged,
+    )
+    bad = np.flatnonzero(diverged >= 0)
+    if bad.size:
+        i = int(bad[0])
+        raise SimulationError(
+            f"case {i} ({scenarios[i].name}) diverged at t = {diverged[i]:.6g} "
+            "s; reduce the timestep or check k and c"
         )
-    qd = np.zeros((B, 3))
+    return BatchResult(np.array([s.duration_s for s in scenarios]), motion, total, final)
 
-    def accel(q: Array, qd: Array, j: int) -> Array:
-        # Kelvin–Voigt drives (agrosim.drives): k(θc − θ) + c(r θ̇c − θ̇), r = 1 relative, 0 absolute.
-        tau = k * (q_cmd[j] - q) + c * (relative * qd_cmd[j] - qd)
-        M, h, G = terms(batch, q, qd, equations)
-        return np.linalg.solve(M, (tau - h - G)[..., None])[..., 0]
 
-    motion = np.zeros((B, 3))
-    total = np.zeros((B, 3))
-    final = np.zeros((B, 3))
-    final_index = np.rint(ends / sample_period_s).astype(int)
-    dt = timestep_s
-
-    def record(n_sample: int) -> None:
-        t = t_samples[n_sample]
-        e = forward(batch, q) - p_cmd[n_sample]
-        np.maximum(motion, np.where((t <= T + 1e-12)[:, None], np.abs(e), 0.0), out=motion)
-        np.maximum(total, np.where((t <= ends + 1e-12)[:, None], np.abs(e), 0.0), out=total)
-        at_end = final_index == n_sample
-        final[at_end] = e[at_end]
-
-    record(0)
-    for n in range(nstep):
-        j = 2 * n
-        a1 = accel(q, qd, j)
-        a2 = accel(q + 0.5 * dt * qd, qd + 0.5 * dt * a1, j + 1)
-        qd2 = qd + 0.5 * dt * a1
-        a3 = accel(q + 0.5 * dt * qd2, qd + 0.5 * dt * a2, j + 1)
-        qd3 = qd + 0.5 * dt * a2
-        a4 = accel(q + dt * qd3, qd + dt * a3, j + 2)
-        qd4 = qd + dt * a3
-        q = q + dt / 6 * (qd + 2 * qd2 + 2 * qd3 + qd4)
-        qd = qd + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
-        if (n + 1) % stride == 0:
-            if not np.all(np.isfinite(q)):
-                raise SimulationError(
-                    f"the batched simulation diverged at t = {(n + 1) * dt:.6g}"
-                    " s; reduce the timestep or check k and c"
-                )
-            record((n + 1) // stride)
-    return BatchResult(T, motion, total, final)
+def case_parameters(arm: ArmParameters, k: Array, c: Array, s: Scenario) -> Array:
+    """One row of the kernel's parameter table (layout in :mod:`agrosim.engines.kernel`)."""
+    row = np.empty(kernel.N_PARAMS)
+    row[kernel.J_Y1], row[kernel.J_X2], row[kernel.J_Y2] = arm.J_Y1, arm.J_X2, arm.J_Y2
+    row[kernel.J_Z2], row[kernel.J_X3], row[kernel.J_Y3] = arm.J_Z2, arm.J_X3, arm.J_Y3
+    row[kernel.J_Z3], row[kernel.M2], row[kernel.M3] = arm.J_Z3, arm.m2, arm.m3
+    row[kernel.R2], row[kernel.R3], row[kernel.L2] = arm.r2, arm.r3, arm.l2
+    row[kernel.L3], row[kernel.LAM], row[kernel.G] = arm.l3, arm.lambda1, arm.g
+    row[kernel.K1 : kernel.K3 + 1] = k
+    row[kernel.C1 : kernel.C3 + 1] = c
+    row[kernel.RELATIVE] = 1.0 if s.damping == "relative" else 0.0
+    row[kernel.T_MOTION], row[kernel.T_END] = s.duration_s, s.end_time_s
+    return row
