@@ -156,7 +156,7 @@ def integrate(
         a1, a2, a3, a4 = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
         qs = np.empty(3)
         w2, w3, w4 = np.empty(3), np.empty(3), np.empty(3)
-        last = min(nsample - 1, int(math.floor(p[T_END] / (dt * stride) + 1e-9)))
+        last = min(nsample - 1, math.floor(p[T_END] / (dt * stride) + 1e-9))
         diverged[b] = -1.0
         for n in range(last * stride + 1):
             if n % stride == 0:
