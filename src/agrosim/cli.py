@@ -13,7 +13,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from agrosim.drives import DAMPING_READINGS
+from agrosim.drives import DAMPING_READINGS, DEFAULT_DAMPING
 from agrosim.errors import AgrosimError
 from agrosim.scenario import TABLE1_VARIANTS, Scenario, load_scenario, variant
 
@@ -40,7 +40,9 @@ def _scenario_args(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--damping-coefficient", type=float, help="drive damping c [N·m·s/rad] (default: model)"
     )
-    g.add_argument("--damping", choices=DAMPING_READINGS, help="damper reading (default relative)")
+    g.add_argument(
+        "--damping", choices=DAMPING_READINGS, help=f"damper reading (default {DEFAULT_DAMPING})"
+    )
     g.add_argument("--tail", type=float, help="settling time after the motion [s] (default 0.5)")
     g.add_argument("--branch", choices=("up", "down"), help="IK branch (default up)")
     g.add_argument(
@@ -140,6 +142,24 @@ def cmd_validate(a: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_reproduce(a: argparse.Namespace) -> int:
+    """Run the paper's study end to end and write the report."""
+    from agrosim.output import check_output_dir
+    from agrosim.report import Report
+    from agrosim.reproduce import headline_table, run_reproduction
+
+    check_output_dir(a.out)
+    summary = run_reproduction(a.out, progress=not a.quiet)
+    rep = Report("")
+    rep.table(*headline_table(summary["headline"]))
+    print("\n".join(rep.markdown().splitlines()[2:]).strip())
+    for c in summary["claims"]:
+        print(f"- {c['claim']}: {c['verdict']}")
+    print(f"reproduced all three within 5 %: {'yes' if summary['any_within_5_percent'] else 'no'}")
+    print(f"took {summary['elapsed_s']:.1f} s; wrote {Path(a.out) / 'report.md'}, report.html")
+    return 0
+
+
 def format_table(summary: dict[str, Any]) -> str:
     """The short table of max errors that ``simulate`` prints, in [mm]."""
     rows = [
@@ -184,6 +204,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", metavar="DIR", help="write timeseries.csv, summary.json, errors.png")
     p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("reproduce", help="the paper's study end to end, with its report")
+    p.add_argument("--out", metavar="DIR", required=True, help="write report.md, report.html")
+    p.add_argument("--quiet", action="store_true", help="no progress display")
+    p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("validate", help="audit the paper's equations with Pinocchio")
     p.add_argument(

@@ -2,9 +2,11 @@
 
 The paper puts a spring k and a damper c in every drive. Two readings of the damper exist:
 
-* ``relative`` (default): τ = k(θ_cmd − θ) + c(θ̇_cmd − θ̇) — spring and damper in parallel
-  between the drive's commanded angle and the link, the textbook Kelvin–Voigt element.
-* ``absolute``: τ = k(θ_cmd − θ) − c θ̇ — the damper between link and ground.
+* ``relative``: τ = k(θ_cmd − θ) + c(θ̇_cmd − θ̇) — spring and damper in parallel between the
+  drive's commanded angle and the link, the textbook Kelvin–Voigt element.
+* ``absolute`` (default): τ = k(θ_cmd − θ) − c θ̇ — the damper between link and ground. The
+  reproduction study finds that only this reading lets the error grow with speed as the paper's
+  published maxima do, so it is the default.
 
 In MuJoCo both are realised with the model's own elements: the position actuator ``spring_i``
 (kp = k) fed θ_cmd, and for ``relative`` the velocity actuator ``damper_i`` (kv = c) fed θ̇_cmd,
@@ -23,7 +25,8 @@ from agrosim.model import DAMPERS, JOINTS, SPRINGS
 
 DampingReading = Literal["relative", "absolute"]
 DAMPING_READINGS: tuple[DampingReading, ...] = ("relative", "absolute")
-DEFAULT_DAMPING: DampingReading = "relative"
+DEFAULT_DAMPING: DampingReading = "absolute"
+"""The reading that comes closest to the paper's published maxima (``agrosim reproduce``)."""
 
 
 def drive_torque(

@@ -24,11 +24,11 @@ def static_equilibrium(
 
     Args:
         arm: Arm parameters.
-        q_cmd: Commanded angles (3,) [rad].
-        stiffness: k per joint [N·m/rad].
+        q_cmd: Commanded angles (..., 3) [rad].
+        stiffness: k per joint (3,) [N·m/rad].
 
     Returns:
-        θ (3,) [rad] with residual below :data:`TOLERANCE_NM`.
+        θ (..., 3) [rad] with residual below :data:`TOLERANCE_NM`.
     """
     q_cmd = np.asarray(q_cmd, dtype=float)
     k = np.broadcast_to(np.asarray(stiffness, dtype=float), (3,))
@@ -38,7 +38,7 @@ def static_equilibrium(
         if np.max(np.abs(f)) < TOLERANCE_NM:
             return q
         jac = -np.diag(k) - gravity_jacobian(arm, q)
-        q = q - np.linalg.solve(jac, f)
+        q = q - np.linalg.solve(jac, f[..., None])[..., 0]
     raise SimulationError(
         f"static equilibrium for command {q_cmd.tolist()} rad did not converge; "
         f"is the stiffness {k.tolist()} N·m/rad far too low?"

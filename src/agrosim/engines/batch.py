@@ -11,8 +11,9 @@ the batch size, not with the number of batches.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -91,9 +92,7 @@ def simulate_batch(
     p_cmd = np.empty((B, t_samples.size, 3))
     for i, s in enumerate(scenarios):
         a = base.with_payload(float(payload[i]))
-        s.check(a)
-        q_cmd[i], qd_cmd[i] = DriveCommand(s, a).sample(t_half)
-        p_cmd[i] = s.path.evaluate(t_samples)[0]
+        q_cmd[i], qd_cmd[i], p_cmd[i] = _command(s, a, timestep_s, t_samples.size, stride)
         k, c = s.drive_parameters(a)
         params[i] = case_parameters(a, k, c, s)
         q0[i] = static_equilibrium(a, q_cmd[i, 0], k) if s.initial == "equilibrium" else q_cmd[i, 0]
@@ -121,6 +120,43 @@ def simulate_batch(
             "s; reduce the timestep or check k and c"
         )
     return BatchResult(np.array([s.duration_s for s in scenarios]), motion, total, final)
+
+
+@functools.lru_cache(maxsize=128)
+def _command_cached(
+    s: Scenario, arm: ArmParameters, timestep_s: float, nsample: int, stride: int
+) -> tuple[Array, Array, Array]:
+    s.check(arm)
+    t_samples = sample_times((nsample - 1) * stride * timestep_s, stride * timestep_s)[:nsample]
+    t_half = 0.5 * timestep_s * np.arange(2 * (nsample - 1) * stride + 1)
+    q, qd = DriveCommand(s, arm).sample(t_half)
+    for x in (q, qd):
+        x.flags.writeable = False
+    p = s.path.evaluate(t_samples)[0]
+    p.flags.writeable = False
+    return q, qd, p
+
+
+def _command(
+    s: Scenario, arm: ArmParameters, timestep_s: float, nsample: int, stride: int
+) -> tuple[Array, Array, Array]:
+    """The drive command at every half step and P's command at every sample, cached.
+
+    The command depends on the path and the IK branch, not on the drives, so sweeps over k, c
+    or the damper reading reuse it; the cache key keeps only the fields that matter.
+    """
+    key = replace(
+        s,
+        stiffness_nm_per_rad=None,
+        damping_nms_per_rad=None,
+        damping="relative",
+        tail_s=s.tail_s,
+        initial="equilibrium",
+        name="",
+    )
+    return _command_cached(
+        key, replace(arm, stiffness=(0.0,) * 3, damping=(0.0,) * 3), timestep_s, nsample, stride
+    )
 
 
 def case_parameters(arm: ArmParameters, k: Array, c: Array, s: Scenario) -> Array:

@@ -1,0 +1,79 @@
+"""``agrosim reproduce``: the report, its honesty checks, and the README's headline numbers."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from agrosim.cli import main
+from agrosim.report import Report
+from agrosim.reproduce import default_scenario_matches, headline_table
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    out = tmp_path_factory.mktemp("rep") / "results"
+    assert main(["reproduce", "--out", str(out), "--quiet"]) == 0
+    return out, json.loads((out / "summary.json").read_text())
+
+
+def test_report_files(study):
+    out, summary = study
+    names = sorted(p.name for p in out.iterdir())
+    assert names == [
+        "fig2_variant_I.png",
+        "fig3_variant_II.png",
+        "fig4_variant_III.png",
+        "report.html",
+        "report.md",
+        "summary.json",
+    ]
+    html = (out / "report.html").read_text()
+    assert html.count("data:image/png;base64,") == 3  # self-contained
+    assert 'src="http' not in html and "<link" not in html
+    md = (out / "report.md").read_text()
+    for needle in (
+        "Published maxima",
+        "claims, one by one",
+        "Open modelling choices",
+        "Errata",
+        "Settings",
+        "Hypothesis",
+    ):
+        assert needle in md
+    assert summary["elapsed_s"] < 60
+
+
+def test_every_claim_is_judged_with_evidence(study):
+    _, summary = study
+    assert len(summary["claims"]) == 5
+    for c in summary["claims"]:
+        assert c["verdict"].startswith(("holds", "does not hold"))
+        assert re.search(r"\d", c["evidence"])
+
+
+def test_factorial_verdict_and_hypothesis_fit(study):
+    _, summary = study
+    assert summary["any_within_5_percent"] is False
+    assert max(abs(x) for x in summary["fit"]["rel_diff"]) < 0.05
+
+
+def test_defaults_follow_the_study(study):
+    _, summary = study
+    best = summary["best_choice"]
+    assert default_scenario_matches({k: best[k] for k in ("damping", "profile")})
+
+
+def test_readme_headline_is_what_reproduce_prints(study):
+    _, summary = study
+    rep = Report("")
+    rep.table(*headline_table(summary["headline"]))
+    table = "\n".join(rep.markdown().splitlines()[2:]).strip()
+    readme = (ROOT / "README.md").read_text()
+    block = re.search(r"<!-- headline:start -->\n(.*?)\n<!-- headline:end -->", readme, re.S)
+    assert block is not None and block.group(1).strip() == table
