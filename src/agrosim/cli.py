@@ -93,6 +93,19 @@ def scenario_from_args(a: argparse.Namespace) -> Scenario:
     return Scenario(**changes)
 
 
+def check_speeds(s: Scenario, model: str | None, strict: bool) -> None:
+    """Warn (or, with ``--strict``, fail) when a joint is commanded faster than 2π rad/s."""
+    from agrosim.checks import joint_speed_excess
+    from agrosim.model import load_parameters
+
+    arm = load_parameters(model)
+    s.check(arm)
+    for excess in joint_speed_excess(arm, s):
+        if strict:
+            raise AgrosimError(f"{excess} (--strict)")
+        print(f"agrosim: warning: {excess}", file=sys.stderr)
+
+
 def cmd_simulate(a: argparse.Namespace) -> int:
     """Run one scenario on one engine, print the max errors, write the run's files."""
     from agrosim.engines import simulate_analytic, simulate_mujoco
@@ -102,6 +115,7 @@ def cmd_simulate(a: argparse.Namespace) -> int:
     s = scenario_from_args(a)
     if a.out:
         check_output_dir(a.out)
+    check_speeds(s, a.model, a.strict)
     if a.engine == "mujoco":
         r = simulate_mujoco(s, a.model, timestep_s=a.timestep, integrator=a.integrator)
         how = f"{a.integrator}, step {a.timestep * 1e3:g} ms"
@@ -203,6 +217,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="analytic engine: verified derivation or eqs (1)-(3) as printed",
     )
     p.add_argument("--out", metavar="DIR", help="write timeseries.csv, summary.json, errors.png")
+    p.add_argument(
+        "--strict",
+        action="store_true",
+        help="fail, instead of warning, when a joint exceeds 2π rad/s",
+    )
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("reproduce", help="the paper's study end to end, with its report")
@@ -229,6 +248,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(a.func(a))
     except AgrosimError as exc:
         print(f"agrosim: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except OSError as exc:  # a write that failed after the checks (disk full, vanished folder)
+        print(f"agrosim: error: {exc.strerror}: {exc.filename}", file=sys.stderr)
         return EXIT_USAGE
 
 

@@ -38,8 +38,11 @@ def static_equilibrium(
         if np.max(np.abs(f)) < TOLERANCE_NM:
             return q
         jac = -np.diag(k) - gravity_jacobian(arm, q)
-        q = q - np.linalg.solve(jac, f[..., None])[..., 0]
+        step = np.linalg.solve(jac, f[..., None])[..., 0]
+        q = q - step
+        if np.max(np.abs(step)) < 1e-15:  # converged to rounding (stiff drives: f ~ k·eps)
+            return q
     raise SimulationError(
         f"static equilibrium for command {q_cmd.tolist()} rad did not converge; "
-        f"is the stiffness {k.tolist()} N·m/rad far too low?"
+        f"is the stiffness {k.tolist()} N·m/rad too low to hold the arm against gravity?"
     )

@@ -25,14 +25,16 @@ def check_output_dir(out: str | Path) -> Path:
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise AgrosimError(f"output path {str(out)!r} is a file; give a folder (new or existing)")
-    parent = out.resolve().parent
-    probe = parent
+    probe = out.resolve().parent
     while not probe.exists():
         probe = probe.parent
-    if not os.access(probe, os.W_OK):
+    try:  # the only reliable test (root ignores permission bits; some file systems refuse all)
+        Path(tempfile.mkdtemp(prefix=".agrosim-probe.", dir=probe)).rmdir()
+    except OSError as exc:
         raise AgrosimError(
-            f"output folder {str(out)!r} cannot be written (no write permission in {str(probe)!r})"
-        )
+            f"output folder {str(out)!r} cannot be written ({exc.strerror} in {str(probe)!r}); "
+            "choose a writable place"
+        ) from None
     return out
 
 

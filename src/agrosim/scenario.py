@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from agrosim.drives import DAMPING_READINGS, DEFAULT_DAMPING, DampingReading
 from agrosim.errors import ScenarioError
-from agrosim.kinematics import Branch, check_reachable, joint_motion
+from agrosim.kinematics import Branch, joint_motion
 from agrosim.model import ArmParameters
 from agrosim.trajectory import PROFILES, LinePath
 
@@ -128,8 +128,10 @@ class Scenario:
         return k, c
 
     def check(self, arm: ArmParameters) -> None:
-        """Raise :class:`~agrosim.errors.WorkspaceError` if the path leaves the workspace."""
-        check_reachable(arm, np.array([self.start_m, self.end_m]))
+        """Raise :class:`~agrosim.errors.WorkspaceError` if IK cannot follow the whole path."""
+        from agrosim.checks import check_path
+
+        check_path(arm, self)
 
     def reference(
         self, arm: ArmParameters, t: ArrayLike

@@ -118,8 +118,8 @@ def simulate_mujoco(
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     state0 = np.empty(mujoco.mj_stateSize(m, spec))
     mujoco.mj_getState(m, d, state0, spec)
-    state, sensordata = rollout.rollout(m, d, state0[None], control)
-    _check_warnings(d, state)
+    state, sensordata = _quiet_rollout(m, d, state0, control)
+    _check_warnings(d, state, timestep_s)
     # FULLPHYSICS state: [time, qpos (3), qvel (3), ...]; state[0, i] is after step i, while
     # sensordata[0, i] is P at the start of step i (time i·dt).
     q = np.vstack([q0, state[0, stride - 1 : nstep - 1 : stride, 1:4]])
@@ -136,15 +136,38 @@ def simulate_mujoco(
     return SimulationResult("mujoco", scenario, t_out, p_cmd, p, q_cmd, q, settings)
 
 
-def _check_warnings(d: mujoco.MjData, state: np.ndarray) -> None:
-    """Raise on any MuJoCo warning or a non-finite state."""
+def _quiet_rollout(
+    m: mujoco.MjModel, d: mujoco.MjData, state0: np.ndarray, control: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``rollout`` with MuJoCo's own warning text kept off the terminal.
+
+    MuJoCo prints a multi-line warning when a simulation goes unstable; agrosim reports it as one
+    line of its own instead (:func:`_check_warnings`), from the counters in ``d.warning``.
+    """
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(lambda _msg: None)
+    try:
+        return rollout.rollout(m, d, state0[None], control)
+    finally:
+        mujoco.set_mju_user_warning(previous)
+
+
+def _check_warnings(d: mujoco.MjData, state: np.ndarray, timestep_s: float) -> None:
+    """Raise on any MuJoCo warning or a non-finite state, naming when it happened."""
+    expected = timestep_s * np.arange(1, state.shape[1] + 1)
+    # On an unstable step MuJoCo resets the data, so its clock jumps back: the first such step.
+    jumped = np.flatnonzero(np.abs(state[0, :, 0] - expected) > 0.5 * timestep_s)
+    when = f" at t = {expected[jumped[0]] - timestep_s:.6g} s" if jumped.size else ""
     for i in range(mujoco.mjtWarning.mjNWARNING):
         if d.warning[i].number > 0:
             name = mujoco.mjtWarning(i).name
-            raise SimulationError(
-                f"MuJoCo warned {name} ({d.warning[i].number} times, last info "
-                f"{d.warning[i].lastinfo}); the simulation is not trustworthy"
+            cause = (
+                "the simulation went unstable: the step is too large for the drives' stiffness "
+                "and damping; reduce --timestep"
+                if name == "mjWARN_BADQACC"
+                else "the simulation is not trustworthy"
             )
+            raise SimulationError(f"MuJoCo warned {name}{when}: {cause}")
     if not np.all(np.isfinite(state)):
         bad = int(np.argmax(~np.isfinite(state[0]).all(axis=-1)))
         raise SimulationError(
