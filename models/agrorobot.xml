@@ -30,7 +30,11 @@
 -->
 <mujoco model="agrorobot">
   <compiler angle="radian" autolimits="true" inertiafromgeom="false"/>
-  <option gravity="0 0 -9.81" integrator="RK4" timestep="0.0005"/>
+  <option gravity="0 0 -9.81" integrator="RK4" timestep="0.00025">
+    <!-- The arm touches nothing and has no joint limits: skipping collision detection and the
+         constraint solver changes no result and makes each step ~20 % cheaper. -->
+    <flag contact="disable" constraint="disable"/>
+  </option>
 
   <default>
     <default class="agrorobot">

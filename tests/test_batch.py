@@ -83,3 +83,26 @@ def test_kernel_terms_match_the_dynamics_module(arm):
             )
             want = np.column_stack([M[:, 0, 0], M[:, 1, 1], M[:, 1, 2], M[:, 2, 2], h, G[:, 1:]])
             np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+
+
+def test_mujoco_batch_matches_single_runs_with_payload(arm):
+    from agrosim.engines.mujoco_batch import simulate_mujoco_batch
+
+    cases = [
+        variant("III", tail_s=0.2),
+        variant("II", damping="relative", tail_s=0.1),
+        variant("III", stiffness_nm_per_rad=15000.0, tail_s=0.3),
+    ]
+    payload = [1.0, 0.0, 0.5]
+    r = simulate_mujoco_batch(cases, payload, nthread=2)
+    for i, (s, mp) in enumerate(zip(cases, payload, strict=True)):
+        single = simulate_mujoco(s, payload_kg=mp)
+        np.testing.assert_array_equal(
+            r.max_abs_error_motion_m[i], single.max_abs_error_m(s.duration_s)
+        )
+        np.testing.assert_array_equal(r.max_abs_error_all_m[i], single.max_abs_error_m())
+        np.testing.assert_array_equal(r.final_error_m[i], single.error[-1])
+    # The payload merge agrees between MuJoCo (model edit) and the analytic model (parameters).
+    a = simulate_analytic(cases[0], arm=arm.with_payload(1.0))
+    ref = a.max_abs_error_m(cases[0].duration_s)
+    assert np.abs(r.max_abs_error_motion_m[0] - ref).max() <= MAX_REL * ref.max()

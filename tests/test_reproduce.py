@@ -29,15 +29,19 @@ def test_report_files(study):
         "fig2_variant_I.png",
         "fig3_variant_II.png",
         "fig4_variant_III.png",
+        "frontier.png",
+        "frontier_model_error.png",
         "report.html",
         "report.md",
         "summary.json",
     ]
     html = (out / "report.html").read_text()
-    assert html.count("data:image/png;base64,") == 3  # self-contained
+    assert html.count("data:image/png;base64,") == 5  # self-contained
     assert 'src="http' not in html and "<link" not in html
     md = (out / "report.md").read_text()
     for needle in (
+        "Speed–accuracy frontier",
+        "Beyond the paper",
         "Published maxima",
         "claims, one by one",
         "Open modelling choices",
@@ -77,3 +81,17 @@ def test_readme_headline_is_what_reproduce_prints(study):
     readme = (ROOT / "README.md").read_text()
     block = re.search(r"<!-- headline:start -->\n(.*?)\n<!-- headline:end -->", readme, re.S)
     assert block is not None and block.group(1).strip() == table
+
+
+def test_readme_remedies_table_is_what_reproduce_prints(study):
+    from agrosim.reproduce import remedies_table
+
+    _, summary = study
+    rep = Report("")
+    rep.table(*remedies_table(summary))
+    table = "\n".join(rep.markdown().splitlines()[2:]).strip()
+    readme = (ROOT / "README.md").read_text()
+    block = re.search(r"<!-- remedies:start -->\n(.*?)\n<!-- remedies:end -->", readme, re.S)
+    assert block is not None and block.group(1).strip() == table
+    assert summary["frontier_with_model_error_mps"]["feedforward@1mm"] == pytest.approx(0.742,
+                                                                                        rel=0.01)

@@ -8,8 +8,9 @@ simulation, with the time and the point where it happens.
 
 from __future__ import annotations
 
+import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -30,8 +31,21 @@ def _fmt(p: np.ndarray) -> str:
 
 
 def check_path(arm: ArmParameters, scenario) -> None:
-    """Raise :class:`WorkspaceError` if IK cannot follow the scenario's path everywhere."""
-    path = scenario.path
+    """Raise :class:`WorkspaceError` if IK cannot follow the scenario's path everywhere.
+
+    Only the path and the geometry matter, so a path that passed once is not checked again.
+    """
+    _check_path(
+        replace(arm, **dict.fromkeys(_DYNAMIC, 0.0), stiffness=(0.0,) * 3, damping=(0.0,) * 3),
+        scenario.path,
+    )
+
+
+_DYNAMIC = ("m2", "m3", "r2", "r3", "J_Y1", "J_X2", "J_Y2", "J_Z2", "J_X3", "J_Y3", "J_Z3", "g")
+
+
+@functools.lru_cache(maxsize=1024)
+def _check_path(arm: ArmParameters, path) -> None:
     start, end = np.asarray(path.start_m), np.asarray(path.end_m)
     check_reachable(arm, np.array([start, end]))
     # Closest approach to the vertical base axis, in closed form (point–segment distance in xy).

@@ -13,6 +13,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 
+from agrosim.compensation import COMPENSATIONS
 from agrosim.drives import DAMPING_READINGS, DEFAULT_DAMPING
 from agrosim.errors import AgrosimError
 from agrosim.scenario import TABLE1_VARIANTS, Scenario, load_scenario, variant
@@ -53,6 +54,29 @@ def _scenario_args(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--profile", choices=("trapezoid", "sine"), help="speed profile (default trapezoid)"
     )
+    _control_args(g, many=False)
+
+
+def _control_args(g: argparse._ArgumentGroup, many: bool) -> None:
+    """Flags of the command-shaping remedies and of the controller's model error."""
+    g.add_argument(
+        "--compensation",
+        choices=COMPENSATIONS,
+        nargs="+" if many else None,
+        help="drive command shaping (default none, the paper's setup)",
+    )
+    g.add_argument(
+        "--controller-mass-scale",
+        type=float,
+        help="controller's link masses / true ones (model error; default 1)",
+    )
+    g.add_argument(
+        "--controller-stiffness-scale",
+        type=float,
+        help="controller's drive stiffness / true one (model error; default 1)",
+    )
+    if not many:
+        g.add_argument("--feedback-gain", type=float, help="γ of --compensation feedback")
 
 
 FLAG_FIELDS = {
@@ -67,6 +91,10 @@ FLAG_FIELDS = {
     "branch": "branch",
     "initial": "initial",
     "profile": "profile",
+    "compensation": "compensation",
+    "controller_mass_scale": "controller_mass_scale",
+    "controller_stiffness_scale": "controller_stiffness_scale",
+    "feedback_gain": "feedback_gain",
 }
 
 
@@ -117,14 +145,18 @@ def cmd_simulate(a: argparse.Namespace) -> int:
         check_output_dir(a.out)
     check_speeds(s, a.model, a.strict)
     if a.engine == "mujoco":
-        r = simulate_mujoco(s, a.model, timestep_s=a.timestep, integrator=a.integrator)
+        r = simulate_mujoco(
+            s, a.model, timestep_s=a.timestep, integrator=a.integrator, payload_kg=a.payload
+        )
         how = f"{a.integrator}, step {a.timestep * 1e3:g} ms"
     else:
-        r = simulate_analytic(s, a.model, equations=a.equations)
+        r = simulate_analytic(s, a.model, equations=a.equations, payload_kg=a.payload)
         how = f"DOP853, {a.equations} equations"
     print(
         f"variant {s.name} · engine {r.engine} ({how}) · damping {s.damping} · {s.profile} · "
         f"T = {r.duration_s:.4f} s + tail {s.tail_s:g} s"
+        + (f" · compensation {s.compensation}" if s.compensation != "none" else "")
+        + (f" · payload {a.payload:g} kg" if a.payload else "")
     )
     print(format_table(r.summary()))
     if a.out:
@@ -163,7 +195,7 @@ def cmd_reproduce(a: argparse.Namespace) -> int:
     from agrosim.reproduce import headline_table, run_reproduction
 
     check_output_dir(a.out)
-    summary = run_reproduction(a.out, progress=not a.quiet)
+    summary = run_reproduction(a.out, progress=not a.quiet, compensation=a.compensation)
     rep = Report("")
     rep.table(*headline_table(summary["headline"]))
     print("\n".join(rep.markdown().splitlines()[2:]).strip())
@@ -171,6 +203,56 @@ def cmd_reproduce(a: argparse.Namespace) -> int:
         print(f"- {c['claim']}: {c['verdict']}")
     print(f"reproduced all three within 5 %: {'yes' if summary['any_within_5_percent'] else 'no'}")
     print(f"took {summary['elapsed_s']:.1f} s; wrote {Path(a.out) / 'report.md'}, report.html")
+    return 0
+
+
+def cmd_sweep(a: argparse.Namespace) -> int:
+    """Run a parameter grid and write results.csv and its plots."""
+    from tqdm import tqdm
+
+    from agrosim.output import check_output_dir, staged_output
+    from agrosim.sweep import SweepGrid, load_grid, plot_sweep, run_sweep, write_results
+
+    check_output_dir(a.out)
+    if a.grid:
+        grid = load_grid(a.grid)
+    else:
+        if not a.vmax:
+            raise AgrosimError("give --vmax V [V ...] (and --amax or --amax-ratio), or --grid")
+        grid = SweepGrid(
+            vmax_mps=tuple(a.vmax),
+            amax_mps2=tuple(a.amax) if a.amax else None,
+            amax_ratio=a.amax_ratio,
+            stiffness_nm_per_rad=tuple(a.stiffness) if a.stiffness else (None,),
+            damping_nms_per_rad=tuple(a.damping_coefficient) if a.damping_coefficient else (None,),
+            damping=tuple(a.damping) if a.damping else (DEFAULT_DAMPING,),
+            payload_kg=tuple(a.payload) if a.payload else (0.0,),
+            start_m=tuple(tuple(p) for p in a.start) if a.start else SweepGrid.start_m,
+            end_m=tuple(tuple(p) for p in a.end) if a.end else SweepGrid.end_m,
+            profile=a.profile,
+            branch=a.branch,
+            initial=a.initial,
+            tail_s=a.tail,
+            engine=a.engine,
+            compensation=tuple(a.compensation) if a.compensation else ("none",),
+            controller_mass_scale=a.controller_mass_scale or 1.0,
+            controller_stiffness_scale=a.controller_stiffness_scale or 1.0,
+        )
+    n = len(grid.cases())
+    where = f"Dask at {a.scheduler}" if a.scheduler else "this process"
+    print(f"sweep: {n} cases on {grid.engine} in {where}; swept: {', '.join(grid.swept) or '—'}")
+    with tqdm(total=n, unit="case", disable=a.quiet, desc="sweep") as bar:
+        rows = run_sweep(grid, a.chunk_size, a.model, a.scheduler, a.threads, bar.update)
+    with staged_output(a.out) as tmp:
+        write_results(tmp / "results.csv", rows)
+        plots = plot_sweep(rows, grid, tmp, tuple(a.heatmap) if a.heatmap else None)
+    worst = max(rows, key=lambda r: max(r[f"max_abs_error_{x}_m"] for x in "xyz"))
+    print(
+        f"largest error: case {worst['case']} (v_max {worst['vmax_mps']:g} m/s): max |Δp| = "
+        + ", ".join(f"{1e3 * worst[f'max_abs_error_{x}_m']:.3f}" for x in "xyz")
+        + " mm"
+    )
+    print(f"wrote {Path(a.out) / 'results.csv'}, " + ", ".join(plots))
     return 0
 
 
@@ -216,6 +298,12 @@ def build_parser() -> argparse.ArgumentParser:
         default="derived",
         help="analytic engine: verified derivation or eqs (1)-(3) as printed",
     )
+    p.add_argument(
+        "--payload",
+        type=float,
+        default=0.0,
+        help="point mass at P [kg], unknown to any command shaping (default 0)",
+    )
     p.add_argument("--out", metavar="DIR", help="write timeseries.csv, summary.json, errors.png")
     p.add_argument(
         "--strict",
@@ -224,9 +312,58 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=cmd_simulate)
 
+    p = sub.add_parser("sweep", help="run a grid of cases fast (rollout or batched engine)")
+    g = p.add_argument_group("grid (or --grid FILE.toml with the same names)")
+    g.add_argument("--grid", metavar="FILE.toml", help="grid file (SweepGrid fields)")
+    g.add_argument("--vmax", type=float, nargs="+", help="max speeds of P [m/s]")
+    amax = g.add_mutually_exclusive_group()
+    amax.add_argument("--amax", type=float, nargs="+", help="max accelerations [m/s²]")
+    amax.add_argument("--amax-ratio", type=float, help="a_max = R·v_max [1/s]")
+    g.add_argument("--stiffness", type=float, nargs="+", help="drive stiffness k [N·m/rad]")
+    g.add_argument(
+        "--damping-coefficient", type=float, nargs="+", help="drive damping c [N·m·s/rad]"
+    )
+    g.add_argument("--damping", choices=DAMPING_READINGS, nargs="+", help="damper readings")
+    g.add_argument("--payload", type=float, nargs="+", help="point mass at P [kg]")
+    g.add_argument(
+        "--start",
+        type=float,
+        nargs=3,
+        action="append",
+        metavar=("X", "Y", "Z"),
+        help="start of P [m] (repeat for several)",
+    )
+    g.add_argument(
+        "--end",
+        type=float,
+        nargs=3,
+        action="append",
+        metavar=("X", "Y", "Z"),
+        help="end of P [m] (repeat for several)",
+    )
+    g.add_argument("--profile", choices=("trapezoid", "sine"), default="trapezoid")
+    g.add_argument("--branch", choices=("up", "down"), default="up")
+    g.add_argument("--initial", choices=("equilibrium", "undeflected"), default="equilibrium")
+    g.add_argument("--tail", type=float, default=0.5, help="settling time [s]")
+    _control_args(g, many=True)
+    p.add_argument("--engine", choices=("mujoco", "analytic"), default="mujoco")
+    p.add_argument("--chunk-size", type=int, help="cases per batched call")
+    p.add_argument("--threads", type=int, help="rollout threads (default: one per core)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, e.g. tcp://host:8786")
+    p.add_argument("--heatmap", nargs=2, metavar=("P1", "P2"), help="parameters of the heat map")
+    p.add_argument("--out", metavar="DIR", required=True, help="write results.csv and plots")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
+
     p = sub.add_parser("reproduce", help="the paper's study end to end, with its report")
     p.add_argument("--out", metavar="DIR", required=True, help="write report.md, report.html")
     p.add_argument("--quiet", action="store_true", help="no progress display")
+    p.add_argument(
+        "--compensation",
+        choices=COMPENSATIONS,
+        default="none",
+        help="drive command shaping of the Table 1 runs (default none, the paper's)",
+    )
     p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("validate", help="audit the paper's equations with Pinocchio")

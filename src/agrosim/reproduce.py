@@ -22,6 +22,7 @@ from agrosim.engines.mujoco import DEFAULT_INTEGRATOR, DEFAULT_TIMESTEP_S
 from agrosim.model import load_parameters
 from agrosim.output import staged_output, write_json
 from agrosim.plots import plot_errors
+from agrosim.remedies import REMEDIES, TOLERANCES_M, frontier, plot_frontier, robustness
 from agrosim.report import Report
 from agrosim.result import SimulationResult
 from agrosim.scenario import TABLE1_VARIANTS, Scenario, variant
@@ -183,17 +184,23 @@ def _partial(per_variant: dict[str, bool]) -> str:
     return f"**holds for {' and '.join(held)} only**"
 
 
-def run_reproduction(out: str | Path, progress: bool = True) -> dict[str, Any]:
-    """Run the whole study and write the report into ``out``; returns its headline numbers."""
+def run_reproduction(
+    out: str | Path, progress: bool = True, compensation: str = "none"
+) -> dict[str, Any]:
+    """Run the whole study and write the report into ``out``; returns its headline numbers.
+
+    ``compensation`` shapes the drive command of the three Table 1 runs (the paper's setup is
+    ``none``); the modelling-choice study always uses the paper's setup.
+    """
     t_start = time.perf_counter()
     arm = load_parameters()
-    stages = tqdm(total=6, desc="reproduce", disable=not progress, unit="stage")
+    stages = tqdm(total=7, desc="reproduce", disable=not progress, unit="stage")
     runs_mj: dict[str, SimulationResult] = {}
     runs_an: dict[str, SimulationResult] = {}
     for v in TABLE1_VARIANTS:
         stages.set_postfix_str(f"variant {v} on MuJoCo and the analytic model")
-        runs_mj[v] = simulate_mujoco(variant(v))
-        runs_an[v] = simulate_analytic(variant(v))
+        runs_mj[v] = simulate_mujoco(variant(v, compensation=compensation))
+        runs_an[v] = simulate_analytic(variant(v, compensation=compensation))
     stages.update()
     stages.set_postfix_str("Pinocchio audit")
     audit = build_report()
@@ -208,6 +215,11 @@ def run_reproduction(out: str | Path, progress: bool = True) -> dict[str, Any]:
     stages.set_postfix_str("checking the claims")
     claims = _claims(arm, runs_mj)
     stages.update()
+    stages.set_postfix_str("remedies: robustness and speed–accuracy frontier")
+    robust = robustness()
+    front = frontier()
+    front_err = frontier(remedies=("feedforward", "feedback"), perturbation=FRONTIER_ERROR)
+    stages.update()
     stages.set_postfix_str("writing the report")
     elapsed = time.perf_counter() - t_start
     headline = headline_rows(runs_mj, runs_an)
@@ -217,6 +229,12 @@ def run_reproduction(out: str | Path, progress: bool = True) -> dict[str, Any]:
         "any_within_5_percent": any(c.reproduces for c in choices),
         "fit": {"choice": fit.choice, "max_dz_m": fit.max_dz_m, "rel_diff": fit.rel_diff},
         "claims": [{"claim": c[0], "verdict": c[1].strip("*"), "evidence": c[2]} for c in claims],
+        "compensation": compensation,
+        "robustness": robust,
+        "frontier_mps": {f"{r}@{1e3 * tol:g}mm": v for (r, tol), v in front.limit_mps.items()},
+        "frontier_with_model_error_mps": {
+            f"{r}@{1e3 * tol:g}mm": v for (r, tol), v in front_err.limit_mps.items()
+        },
         "elapsed_s": elapsed,
     }
     with staged_output(out) as tmp:
@@ -226,12 +244,88 @@ def run_reproduction(out: str | Path, progress: bool = True) -> dict[str, Any]:
             plot_errors([runs_mj[v], runs_an[v]], path)
             figures.append((v, path))
         rep = _report(runs_mj, choices, fit, claims, audit, figures, elapsed, headline)
+        plot_frontier(front, tmp / "frontier.png")
+        plot_frontier(front_err, tmp / "frontier_model_error.png")
+        extra = _remedies_report(robust, front, front_err, tmp)
+        at = rep.blocks.index(("h2", "Settings"))
+        rep.blocks[at:at] = extra.blocks
         (tmp / "report.md").write_text(rep.markdown())
         (tmp / "report.html").write_text(rep.html())
         write_json(tmp / "summary.json", summary)
     stages.update()
     stages.close()
     return summary
+
+
+FRONTIER_ERROR = "stiffness −10 %"
+"""The controller-model error of the second frontier (the worst one for the feedforward)."""
+
+
+def _limit(v: float | None) -> str:
+    if v is None:
+        return "not even at 0.05 m/s"
+    if v == float("inf"):
+        return "> 12 m/s (searched up to 12)"
+    return f"{v:.3g} m/s"
+
+
+def _remedies_report(
+    robust: list[dict[str, Any]], front: Any, front_err: Any, folder: Path
+) -> Report:
+    """The section on the remedies: what each achieves, nominal and perturbed; the frontier."""
+    rep = Report("")
+    rep.heading("Beyond the paper: command shaping that removes the compliance error")
+    rep.paragraph(
+        "Remedies (`--compensation`): `static` pre-compensates the static deflection, "
+        "θ_cmd = θ_ref + K⁻¹G(θ_ref); `feedforward` inverts the compliant-joint model with "
+        "Pinocchio's `rnea` along the reference (the link angle is a flat output), damper "
+        "included; `feedback` adds link-side feedback θ_cmd = θ_ff + 4 (θ_ref − θ), the "
+        "practitioner's answer to an imperfect model. Max ‖Δp‖ over the motion [mm], batched "
+        "analytic engine; model errors are the controller's (the plant keeps its true values)."
+    )
+    perts = list(dict.fromkeys(r["perturbation"] for r in robust))
+    remedies = list(dict.fromkeys(r["remedy"] for r in robust))
+    cell = {(r["remedy"], r["perturbation"], r["variant"]): r["max_norm_error_m"] for r in robust}
+    rows = []
+    for rem in remedies:
+        for v in TABLE1_VARIANTS:
+            rows.append([rem, v] + [f"{1e3 * cell[(rem, p, v)]:.4f}" for p in perts])
+    rep.table(["remedy", "variant", *perts], rows)
+    rep.heading("Speed–accuracy frontier")
+    rep.paragraph(
+        "Largest v_max (a_max = 5 s⁻¹ · v_max, Table 1's path) whose max ‖Δp‖ over the motion "
+        "stays within each tolerance; grid search then bisection on the batched engine. The "
+        f"path commands a joint faster than 2π rad/s from v_max ≈ "
+        f"{front.joint_speed_limit_mps:.3g} m/s on."
+    )
+    rows = []
+    for rem in REMEDIES:
+        rows.append(
+            [rem]
+            + [_limit(front.limit_mps[(rem, tol)]) for tol in TOLERANCES_M]
+            + [
+                _limit(front_err.limit_mps[(rem, tol)])
+                if (rem, tol) in front_err.limit_mps
+                else "—"
+                for tol in TOLERANCES_M
+            ]
+        )
+    head = [f"{1e3 * t:g} mm" for t in TOLERANCES_M]
+    rep.table(
+        [
+            "remedy",
+            *(f"{h}, nominal" for h in head),
+            *(f"{h}, controller k {FRONTIER_ERROR[len('stiffness ') :]}" for h in head),
+        ],
+        rows,
+    )
+    rep.figure(folder / "frontier.png", "Max ‖Δp‖ against v_max per remedy, nominal model")
+    rep.figure(
+        folder / "frontier_model_error.png",
+        f"The same for feedforward and feedback, the controller's drive stiffness "
+        f"{FRONTIER_ERROR[len('stiffness ') :]} off",
+    )
+    return rep
 
 
 def headline_rows(
@@ -418,3 +512,16 @@ def default_scenario_matches(best: dict[str, str]) -> bool:
     """Whether the project's default scenario uses the study's closest choices (equations aside)."""
     s = Scenario()
     return all(getattr(s, k) == v for k, v in best.items() if k != "equations")
+
+
+def remedies_table(summary: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
+    """README table: variant III's max ‖Δp‖ per remedy and model error, and the 1 mm frontier."""
+    robust = summary["robustness"]
+    perts = list(dict.fromkeys(r["perturbation"] for r in robust))
+    cell = {(r["remedy"], r["perturbation"]): r["max_norm_error_m"] for r in robust
+            if r["variant"] == "III"}
+    rows = []
+    for rem in REMEDIES:
+        f1 = summary["frontier_mps"][f"{rem}@1mm"]
+        rows.append([f"`{rem}`", *(f"{1e3 * cell[(rem, p)]:.3f}" for p in perts), _limit(f1)])
+    return ["remedy", *(f"III, {p} [mm]" for p in perts), "v_max within 1 mm (nominal)"], rows

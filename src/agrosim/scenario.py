@@ -15,6 +15,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from agrosim.compensation import COMPENSATIONS
 from agrosim.drives import DAMPING_READINGS, DEFAULT_DAMPING, DampingReading
 from agrosim.errors import ScenarioError
 from agrosim.kinematics import Branch, joint_motion
@@ -69,6 +70,15 @@ class Scenario:
     """Speed profile along the path: ``trapezoid`` (constant-acceleration ramps) or ``sine``."""
     initial: InitialState = "equilibrium"
     """Initial state: at rest in static equilibrium under gravity, or undeflected (θ = θ_cmd)."""
+    compensation: str = "none"
+    """Drive command shaping (:mod:`agrosim.compensation`): ``none`` (the paper's setup),
+    ``static``, ``feedforward`` or ``feedback``."""
+    controller_mass_scale: float = 1.0
+    """The controller's link masses and inertias relative to the true ones (model error)."""
+    controller_stiffness_scale: float = 1.0
+    """The controller's drive stiffness relative to the true one (model error)."""
+    feedback_gain: float = 4.0
+    """γ of the ``feedback`` remedy [1]."""
     name: str = "custom"
     """Label used in reports."""
 
@@ -81,6 +91,9 @@ class Scenario:
             ("stiffness", self.stiffness_nm_per_rad, "N·m/rad", True),
             ("damping coefficient", self.damping_nms_per_rad, "N·m·s/rad", True),
             ("tail", self.tail_s, "s", False),
+            ("controller mass scale", self.controller_mass_scale, "", False),
+            ("controller stiffness scale", self.controller_stiffness_scale, "", False),
+            ("feedback gain", self.feedback_gain, "", False),
         ]:
             if value is None and allow_none:
                 continue
@@ -94,6 +107,7 @@ class Scenario:
         _choice("branch", self.branch, ("up", "down"))
         _choice("initial", self.initial, INITIAL_STATES)
         _choice("profile", self.profile, tuple(PROFILES))
+        _choice("compensation", self.compensation, COMPENSATIONS)
         self.path  # noqa: B018 -- constructing the path validates it
 
     @property
@@ -180,7 +194,7 @@ def variant(name: str, **overrides: Any) -> Scenario:
     if name not in TABLE1_VARIANTS:
         raise ScenarioError(f"variant {name!r} is unknown; use one of {', '.join(TABLE1_VARIANTS)}")
     vmax, amax = TABLE1_VARIANTS[name]
-    return Scenario(vmax_mps=vmax, amax_mps2=amax, name=name, **overrides)
+    return Scenario(**{"vmax_mps": vmax, "amax_mps2": amax, "name": name, **overrides})
 
 
 SCENARIO_KEYS = {f.name for f in fields(Scenario)} | {"variant"}
@@ -207,7 +221,7 @@ def load_scenario(path: str | Path) -> Scenario:
             f"scenario file {str(path)!r} has unknown key(s) {', '.join(unknown)};"
             f" allowed: {', '.join(sorted(SCENARIO_KEYS))}"
         )
-    for key in ("damping", "branch", "initial", "profile", "name", "variant"):
+    for key in ("damping", "branch", "initial", "profile", "compensation", "name", "variant"):
         if key in data and not isinstance(data[key], str):
             raise ScenarioError(
                 f"scenario file {str(path)!r}: {key} = {data[key]!r} must be a string"

@@ -17,6 +17,7 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import PPoly
 
 from agrosim.command import DriveCommand
+from agrosim.compensation import effective_drive
 from agrosim.drives import drive_torque
 from agrosim.dynamics import Equations, terms
 from agrosim.engines.grid import DEFAULT_SAMPLE_PERIOD_S, sample_times
@@ -41,6 +42,7 @@ def simulate_analytic(
     rtol: float = DEFAULT_RTOL,
     atol: float = DEFAULT_ATOL,
     arm: ArmParameters | None = None,
+    payload_kg: float = 0.0,
 ) -> SimulationResult:
     """Simulate ``scenario`` with the analytic model.
 
@@ -52,36 +54,32 @@ def simulate_analytic(
         rtol: Relative tolerance of the integrator.
         atol: Absolute tolerance of the integrator.
         arm: Parameters to use instead of reading ``path`` (e.g. with J_X = 0).
+        payload_kg: Point mass at P [kg], merged into link 3 (unknown to a shaped command).
 
     Returns:
         The sampled time series.
     """
     arm = arm if arm is not None else load_parameters(path)
     scenario.check(arm)
-    k, c = scenario.drive_parameters(arm)
+    nominal = arm  # what the controller's command is computed from (it never sees a payload)
+    if payload_kg:
+        arm = arm.with_payload(payload_kg)
+    k, c = effective_drive(scenario, nominal)
     t_out = sample_times(scenario.end_time_s, sample_period_s)
-    p_cmd, q_cmd, _, _ = scenario.reference(arm, t_out)
-
-    spline = DriveCommand(scenario, arm).interpolant()
-    # One PPoly evaluation gives θ_cmd and θ̇_cmd: stack the spline with its derivative.
-    command = PPoly(
-        np.concatenate([spline.c, _padded(spline.derivative().c)], axis=-1),
-        spline.x,
-        extrapolate=True,
-    )
+    p_cmd, _, _, _ = scenario.reference(arm, t_out)
+    drive = DriveCommand(scenario, nominal)
+    q_cmd, _ = drive.sample(t_out)
+    command: PPoly | None = None  # the current piece's interpolant (set per segment below)
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
         q, qd = y[:3], y[3:]
-        qc, qdc = np.split(command(t), 2)
+        qc, qdc = np.split(command(t), 2)  # type: ignore[misc]
         tau = drive_torque(q, qd, qc, qdc, k, c, scenario.damping)
         M, h, G = terms(arm, q, qd, equations)
         return np.concatenate([qd, np.linalg.solve(M, tau - h - G)])
 
-    q0 = (
-        static_equilibrium(arm, q_cmd[0], k)
-        if scenario.initial == "equilibrium"
-        else q_cmd[0].copy()
-    )
+    rest = drive.at_rest()
+    q0 = static_equilibrium(arm, rest, k) if scenario.initial == "equilibrium" else rest
     y = np.concatenate([q0, np.zeros(3)])
     ta, tb, T = scenario.path.profile.breakpoints_s
     edges = sorted({0.0, ta, tb, T, scenario.end_time_s})
@@ -93,6 +91,7 @@ def simulate_analytic(
             continue
         sel = np.flatnonzero((t_out > lo) & (t_out < hi - 1e-12))
         t_eval = np.append(t_out[sel], hi)  # the segment's end carries the state on
+        command = drive.segment_interpolant(lo, hi)
         sol = solve_ivp(rhs, (lo, hi), y, method="DOP853", t_eval=t_eval, rtol=rtol, atol=atol)
         if not sol.success:
             raise SimulationError(
@@ -113,15 +112,12 @@ def simulate_analytic(
         "equations": equations,
         "sample_period_s": sample_period_s,
         "rhs_evaluations": nfev,
-        "stiffness_nm_per_rad": k.tolist(),
-        "damping_nms_per_rad": c.tolist(),
+        "stiffness_nm_per_rad": scenario.drive_parameters(nominal)[0].tolist(),
+        "damping_nms_per_rad": scenario.drive_parameters(nominal)[1].tolist(),
+        "compensation": scenario.compensation,
+        "payload_kg": payload_kg,
         "scipy_version": scipy.__version__,
     }
     return SimulationResult(
         "analytic", scenario, t_out, p_cmd, forward(arm, q_out), q_cmd, q_out, settings
     )
-
-
-def _padded(c: np.ndarray) -> np.ndarray:
-    """Polynomial coefficients (degree, pieces, n) padded to one degree higher (leading zeros)."""
-    return np.concatenate([np.zeros((1, *c.shape[1:])), c], axis=0)

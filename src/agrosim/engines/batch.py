@@ -11,14 +11,14 @@ the batch size, not with the number of batches.
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from agrosim.command import DriveCommand
+from agrosim.command import DriveCommand, half_step_command
+from agrosim.compensation import effective_drive
 from agrosim.dynamics import Equations
 from agrosim.engines import kernel
 from agrosim.engines.grid import DEFAULT_SAMPLE_PERIOD_S, sample_times, steps_per_sample
@@ -46,6 +46,8 @@ class BatchResult:
     """max |Δp| per axis over 0 ≤ t ≤ T + tail, (B, 3) [m]."""
     final_error_m: Array
     """Δp at t = T + tail, (B, 3) [m]."""
+    max_norm_error_motion_m: Array
+    """max ‖Δp‖ (the distance from the commanded point) over 0 ≤ t ≤ T, (B,) [m]."""
 
 
 def simulate_batch(
@@ -92,11 +94,14 @@ def simulate_batch(
     p_cmd = np.empty((B, t_samples.size, 3))
     for i, s in enumerate(scenarios):
         a = base.with_payload(float(payload[i]))
-        q_cmd[i], qd_cmd[i], p_cmd[i] = _command(s, a, timestep_s, t_samples.size, stride)
-        k, c = s.drive_parameters(a)
+        s.check(a)
+        q_cmd[i], qd_cmd[i] = half_step_command(s, base, timestep_s, nstep)  # payload unknown
+        p_cmd[i] = s.path.evaluate(t_samples)[0]
+        k, c = effective_drive(s, base)
         params[i] = case_parameters(a, k, c, s)
-        q0[i] = static_equilibrium(a, q_cmd[i, 0], k) if s.initial == "equilibrium" else q_cmd[i, 0]
-    motion, total, final = np.zeros((B, 3)), np.zeros((B, 3)), np.zeros((B, 3))
+        rest = DriveCommand(s, base).at_rest()
+        q0[i] = static_equilibrium(a, rest, k) if s.initial == "equilibrium" else rest
+    motion, total, final, norm = np.zeros((B, 3)), np.zeros((B, 3)), np.zeros((B, 3)), np.zeros(B)
     diverged = np.empty(B)
     kernel.integrate(
         params,
@@ -110,6 +115,7 @@ def simulate_batch(
         motion,
         total,
         final,
+        norm,
         diverged,
     )
     bad = np.flatnonzero(diverged >= 0)
@@ -119,44 +125,7 @@ def simulate_batch(
             f"case {i} ({scenarios[i].name}) diverged at t = {diverged[i]:.6g} "
             "s; reduce the timestep or check k and c"
         )
-    return BatchResult(np.array([s.duration_s for s in scenarios]), motion, total, final)
-
-
-@functools.lru_cache(maxsize=128)
-def _command_cached(
-    s: Scenario, arm: ArmParameters, timestep_s: float, nsample: int, stride: int
-) -> tuple[Array, Array, Array]:
-    s.check(arm)
-    t_samples = sample_times((nsample - 1) * stride * timestep_s, stride * timestep_s)[:nsample]
-    t_half = 0.5 * timestep_s * np.arange(2 * (nsample - 1) * stride + 1)
-    q, qd = DriveCommand(s, arm).sample(t_half)
-    for x in (q, qd):
-        x.flags.writeable = False
-    p = s.path.evaluate(t_samples)[0]
-    p.flags.writeable = False
-    return q, qd, p
-
-
-def _command(
-    s: Scenario, arm: ArmParameters, timestep_s: float, nsample: int, stride: int
-) -> tuple[Array, Array, Array]:
-    """The drive command at every half step and P's command at every sample, cached.
-
-    The command depends on the path and the IK branch, not on the drives, so sweeps over k, c
-    or the damper reading reuse it; the cache key keeps only the fields that matter.
-    """
-    key = replace(
-        s,
-        stiffness_nm_per_rad=None,
-        damping_nms_per_rad=None,
-        damping="relative",
-        tail_s=s.tail_s,
-        initial="equilibrium",
-        name="",
-    )
-    return _command_cached(
-        key, replace(arm, stiffness=(0.0,) * 3, damping=(0.0,) * 3), timestep_s, nsample, stride
-    )
+    return BatchResult(np.array([s.duration_s for s in scenarios]), motion, total, final, norm)
 
 
 def case_parameters(arm: ArmParameters, k: Array, c: Array, s: Scenario) -> Array:

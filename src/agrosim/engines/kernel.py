@@ -129,7 +129,7 @@ def _accel(p, q, w, qc, wc, printed, out):
 
 @numba.njit(cache=True, parallel=True)
 def integrate(
-    params, q0, q_cmd, qd_cmd, p_cmd, dt, stride, printed, motion, total, final, diverged
+    params, q0, q_cmd, qd_cmd, p_cmd, dt, stride, printed, motion, total, final, norm, diverged
 ):
     """RK4 over every case (in parallel); fills the error maxima and the divergence times.
 
@@ -145,6 +145,7 @@ def integrate(
         motion: (B, 3) output, max |Δp| per axis over the motion [m].
         total: (B, 3) output, max |Δp| per axis over motion and tail [m].
         final: (B, 3) output, Δp at the end [m].
+        norm: (B,) output, max ‖Δp‖ over the motion [m].
         diverged: (B,) output, time of a non-finite state, or −1 [s].
     """
     nb = params.shape[0]
@@ -172,6 +173,8 @@ def integrate(
                     diverged[b] = t
                     break
                 e = (abs(e0), abs(e1), abs(e2))
+                if t <= p[T_MOTION] + 1e-12:
+                    norm[b] = max(norm[b], math.sqrt(e0 * e0 + e1 * e1 + e2 * e2))
                 for i in range(3):
                     if t <= p[T_MOTION] + 1e-12 and e[i] > motion[b, i]:
                         motion[b, i] = e[i]

@@ -12,6 +12,8 @@ All steps run in one ``mujoco.rollout`` call with precomputed controls; P is rea
 
 from __future__ import annotations
 
+import copy
+import functools
 from pathlib import Path
 from typing import Literal
 
@@ -19,11 +21,12 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from agrosim.command import DriveCommand
+from agrosim.command import DriveCommand, half_step_command
+from agrosim.compensation import effective_drive
 from agrosim.drives import configure_mujoco
 from agrosim.engines.grid import DEFAULT_SAMPLE_PERIOD_S, sample_times, steps_per_sample
 from agrosim.errors import SimulationError
-from agrosim.model import load_mujoco, model_path, parameters_from_model
+from agrosim.model import ArmParameters, load_mujoco, model_path, parameters_from_model
 from agrosim.result import SimulationResult
 from agrosim.scenario import Scenario
 
@@ -40,31 +43,100 @@ def prepare_model(
     path: str | Path | None = None,
     timestep_s: float = DEFAULT_TIMESTEP_S,
     integrator: Integrator = DEFAULT_INTEGRATOR,
+    payload_kg: float = 0.0,
 ) -> mujoco.MjModel:
-    """Compile the arm and set its drives, integrator and step for ``scenario``."""
-    m = load_mujoco(path)
-    arm = parameters_from_model(m, str(path or model_path()))
-    k, c = scenario.drive_parameters(arm)
+    """Compile the arm and set its drives, integrator, step and payload for ``scenario``.
+
+    The file is compiled once per path and copied for each case (compiling costs milliseconds,
+    copying microseconds), so sweeps over thousands of models stay cheap.
+    """
+    m, arm = _compiled(str(Path(path) if path is not None else model_path()))
+    m = copy.copy(m)
+    if payload_kg:
+        apply_payload(m, arm, payload_kg)
+    k, c = effective_drive(scenario, arm)
     configure_mujoco(m, k, c, scenario.damping)
     m.opt.timestep = timestep_s
     m.opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
     return m
 
 
-def static_equilibrium_mujoco(m: mujoco.MjModel, q_cmd: np.ndarray) -> np.ndarray:
+@functools.lru_cache(maxsize=8)
+def _compiled(path: str) -> tuple[mujoco.MjModel, ArmParameters]:
+    m = load_mujoco(path)
+    return m, parameters_from_model(m, path)
+
+
+def apply_payload(m: mujoco.MjModel, arm: ArmParameters, mass_kg: float) -> None:
+    """Merge a point mass at P into link 3 of ``m`` in place.
+
+    The numbers come from :meth:`ArmParameters.with_payload`: one formula for every engine.
+    """
+    heavy = arm.with_payload(mass_kg)
+    b = m.jnt_bodyid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "joint3")]
+    m.body_mass[b] = heavy.m3
+    m.body_ipos[b, 0] = heavy.r3
+    m.body_inertia[b, 1] = heavy.J_Z3  # local y: the joint axis
+    m.body_inertia[b, 2] = heavy.J_Y3  # local z: perpendicular, in the arm's plane
+    mujoco.mj_setConst(m, mujoco.MjData(m))  # derived constants (subtree masses, ...)
+
+
+def initial_state(
+    m: mujoco.MjModel,
+    scenario: Scenario,
+    q_cmd0: np.ndarray,
+    ctrl0: np.ndarray,
+    d: mujoco.MjData | None = None,
+) -> np.ndarray:
+    """MuJoCo's full physics state at rest at t = 0: static equilibrium or undeflected.
+
+    ``d`` is scratch data of a model with ``m``'s sizes, to reuse across calls.
+    """
+    d = d if d is not None else mujoco.MjData(m)
+    q0 = static_equilibrium_mujoco(m, q_cmd0, d) if scenario.initial == "equilibrium" else q_cmd0
+    d.qpos[:] = q0
+    d.qvel[:] = 0
+    d.ctrl[:] = ctrl0
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state0 = np.empty(mujoco.mj_stateSize(m, spec))
+    mujoco.mj_getState(m, d, state0, spec)
+    return state0
+
+
+def step_controls(
+    scenario: Scenario,
+    arm: ArmParameters,
+    timestep_s: float,
+    nstep: int,
+    control_timing: ControlTiming = "midpoint",
+) -> np.ndarray:
+    """Controls (nstep, 6) for the six drive actuators: θ_cmd and θ̇_cmd held over each step."""
+    if control_timing == "midpoint":
+        q, qd = half_step_command(scenario, arm, timestep_s, nstep)
+        return np.concatenate([q[1::2], qd[1::2]], axis=-1)
+    q, qd = DriveCommand(scenario, arm).sample(timestep_s * np.arange(nstep))
+    return np.concatenate([q, qd], axis=-1)
+
+
+def static_equilibrium_mujoco(
+    m: mujoco.MjModel, q_cmd: np.ndarray, d: mujoco.MjData | None = None
+) -> np.ndarray:
     """Link angles at rest with the springs commanded to ``q_cmd`` [rad], from MuJoCo's gravity.
 
-    Fixed-point iteration θ ← θ_cmd − G(θ)/k with G = ``qfrc_bias`` at zero velocity; it contracts
-    by |∂G/∂θ|/k ≈ 4e-3 per iteration for this arm.
+    Fixed-point iteration θ ← θ_cmd − G(θ)/k with G from MuJoCo's recursive Newton–Euler at zero
+    velocity and acceleration; it contracts by |∂G/∂θ|/k ≈ 4e-3 per iteration for this arm.
     """
-    d = mujoco.MjData(m)
+    d = d if d is not None else mujoco.MjData(m)
     kp = m.actuator_gainprm[:3, 0].copy()
-    q = q_cmd.copy()
+    q = np.array(q_cmd, dtype=float)
+    g = np.empty(m.nv)
     for _ in range(100):
         d.qpos[:] = q
         d.qvel[:] = 0
-        mujoco.mj_forward(m, d)  # qfrc_bias at rest is the gravity torque
-        q_new = q_cmd - d.qfrc_bias / kp
+        mujoco.mj_kinematics(m, d)  # frames
+        mujoco.mj_comPos(m, d)  # centres of mass and motion axes, which mj_rne needs
+        mujoco.mj_rne(m, d, 0, g)  # flg_acc = 0 and q̇ = 0: the gravity torque alone
+        q_new = q_cmd - g / kp
         if np.max(np.abs(q_new - q)) < 1e-15:
             return q_new
         q = q_new
@@ -78,6 +150,7 @@ def simulate_mujoco(
     integrator: Integrator = DEFAULT_INTEGRATOR,
     sample_period_s: float = DEFAULT_SAMPLE_PERIOD_S,
     control_timing: ControlTiming = "midpoint",
+    payload_kg: float = 0.0,
 ) -> SimulationResult:
     """Simulate ``scenario`` in MuJoCo.
 
@@ -88,36 +161,26 @@ def simulate_mujoco(
         integrator: MuJoCo integrator name.
         sample_period_s: Output spacing [s], a multiple of the step.
         control_timing: ``midpoint`` (default) or ``start`` of each step for the held command.
+        payload_kg: Point mass at P [kg], merged into link 3.
 
     Returns:
         The sampled time series.
     """
-    m = prepare_model(scenario, path, timestep_s, integrator)
-    arm = parameters_from_model(m)
+    m = prepare_model(scenario, path, timestep_s, integrator, payload_kg)
+    arm = _compiled(str(Path(path) if path is not None else model_path()))[1]  # no payload
     scenario.check(arm)
     stride = steps_per_sample(sample_period_s, timestep_s)
     t_out = sample_times(scenario.end_time_s, sample_period_s)
     # One step more than the samples need: the framepos sensor reads P before each step, so the
     # last sample's P comes from the extra step's sensor reading.
     nstep = (t_out.size - 1) * stride + 1
-    offset = 0.5 if control_timing == "midpoint" else 0.0
-    t_ctrl = timestep_s * (np.arange(nstep) + offset)
-    q_ctrl, qd_ctrl = DriveCommand(scenario, arm).sample(t_ctrl)
-    control = np.concatenate([q_ctrl, qd_ctrl], axis=-1)[None]  # (1, nstep, nu)
-
-    p_cmd, q_cmd, _, _ = scenario.reference(arm, t_out)
-    q0 = (
-        static_equilibrium_mujoco(m, q_cmd[0])
-        if scenario.initial == "equilibrium"
-        else q_cmd[0].copy()
-    )
+    control = step_controls(scenario, arm, timestep_s, nstep, control_timing)[None]
+    p_cmd = scenario.path.evaluate(t_out)[0]
+    drive = DriveCommand(scenario, arm)
+    q_cmd, _ = drive.sample(t_out)
+    state0 = initial_state(m, scenario, drive.at_rest(), control[0, 0])
+    q0 = state0[1:4].copy()
     d = mujoco.MjData(m)
-    d.qpos[:] = q0
-    d.qvel[:] = 0
-    d.ctrl[:] = control[0, 0]
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    state0 = np.empty(mujoco.mj_stateSize(m, spec))
-    mujoco.mj_getState(m, d, state0, spec)
     state, sensordata = _quiet_rollout(m, d, state0, control)
     _check_warnings(d, state, timestep_s)
     # FULLPHYSICS state: [time, qpos (3), qvel (3), ...]; state[0, i] is after step i, while
@@ -129,8 +192,10 @@ def simulate_mujoco(
         "timestep_s": timestep_s,
         "sample_period_s": sample_period_s,
         "control_timing": control_timing,
-        "stiffness_nm_per_rad": m.actuator_gainprm[:3, 0].tolist(),
+        "stiffness_nm_per_rad": scenario.drive_parameters(arm)[0].tolist(),
         "damping_nms_per_rad": scenario.drive_parameters(arm)[1].tolist(),
+        "compensation": scenario.compensation,
+        "payload_kg": payload_kg,
         "mujoco_version": mujoco.__version__,
     }
     return SimulationResult("mujoco", scenario, t_out, p_cmd, p, q_cmd, q, settings)

@@ -1,0 +1,192 @@
+"""Sweep benchmark: measures, in one run on this machine, the figures of the sweep path.
+
+Run: ``python benchmarks/sweep_benchmark.py [--cases N] [--memory-cases M]``.
+
+Everything is variant III's path (T = 0.6 s + 0.5 s tail) at MuJoCo's default step of 0.25 ms;
+cases differ in v_max (16 values, so 16 distinct trajectories) and drive stiffness, so every case
+is its own MjModel. Throughput is trajectory-steps per second: cases × integration steps at
+0.25 ms, divided by wall time. Ratios are against baselines measured in the same run, since these
+machines are shared and noisy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import resource
+import time
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+from agrosim.command import _half_step_command
+from agrosim.engines import simulate_analytic
+from agrosim.engines.batch import simulate_batch
+from agrosim.engines.grid import sample_times
+from agrosim.engines.mujoco import DEFAULT_TIMESTEP_S, initial_state, prepare_model, step_controls
+from agrosim.engines.mujoco_batch import simulate_mujoco_batch
+from agrosim.model import load_parameters
+from agrosim.scenario import variant
+
+DT = DEFAULT_TIMESTEP_S
+
+
+def cases(n: int) -> list:
+    vmax = np.linspace(2.0, 3.71, 16)
+    k = np.linspace(15000, 40000, max(1, n // 16 + 1))
+    out = [
+        variant("III", vmax_mps=float(v), amax_mps2=5 * float(v), stiffness_nm_per_rad=float(kk))
+        for kk in k
+        for v in vmax
+    ]
+    return out[:n]
+
+
+def steps_of(scenarios) -> int:
+    end = max(s.end_time_s for s in scenarios)
+    return len(scenarios) * ((sample_times(end, 1e-3).size - 1) * 4 + 1)
+
+
+def rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def timed(f, repeat=3):
+    best = float("inf")
+    for _ in range(repeat):
+        gc.collect()
+        t = time.perf_counter()
+        out = f()
+        best = min(best, time.perf_counter() - t)
+    return best, out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--cases", type=int, default=256)
+    ap.add_argument("--memory-cases", type=int, default=10000)
+    a = ap.parse_args()
+    arm = load_parameters()
+    sc = cases(a.cases)
+    nsteps = steps_of(sc)
+    print(
+        f"{len(sc)} cases of variant III's path, {nsteps / len(sc):.0f} steps of {DT * 1e3:g} ms"
+        f" each; {mujoco.__version__=}"
+    )
+
+    # (a) MuJoCo sweep path, 2 threads and 1 thread, against the raw rollout ceiling.
+    simulate_mujoco_batch(sc[:4])  # warm caches of the compiled model
+    _half_step_command.cache_clear()
+    t_cold = time.perf_counter()
+    simulate_mujoco_batch(sc, nthread=2)
+    t_sweep_cold = time.perf_counter() - t_cold
+    end = max(s.end_time_s for s in sc)
+    nstep = (sample_times(end, 1e-3).size - 1) * 4 + 1
+    models = [prepare_model(s) for s in sc]
+    ctrl = np.stack([step_controls(s, arm, DT, nstep) for s in sc])
+    x0 = np.stack(
+        [
+            initial_state(m, s, s.reference(arm, np.zeros(1))[1][0], ctrl[i, 0])
+            for i, (m, s) in enumerate(zip(models, sc, strict=True))
+        ]
+    )
+    # Sweep path and raw ceiling alternate, best of five each, both on one persistent pool.
+    t_sweep2 = t_raw = float("inf")
+    with rollout.Rollout(nthread=2) as pool:
+        datas = [mujoco.MjData(models[0]) for _ in range(2)]
+        state = np.empty((len(sc), nstep, x0.shape[1]))
+        sens = np.empty((len(sc), nstep, 3))
+        for _ in range(5):
+            t_sweep2 = min(t_sweep2, timed(lambda: simulate_mujoco_batch(sc, pool=pool), 1)[0])
+            t_raw = min(
+                t_raw,
+                timed(
+                    lambda: pool.rollout(models, datas, x0, ctrl, state=state, sensordata=sens), 1
+                )[0],
+            )
+    with rollout.Rollout(nthread=1) as pool1:
+        t_sweep1, _ = timed(lambda: simulate_mujoco_batch(sc, nthread=1, pool=pool1), repeat=2)
+    # A plain Python mj_step loop over the same cases (a subset: it is slow).
+    sub = 8
+    d = mujoco.MjData(models[0])
+
+    def python_loop():
+        for i in range(sub):
+            mujoco.mj_setState(models[i], d, x0[i], mujoco.mjtState.mjSTATE_FULLPHYSICS)
+            for j in range(nstep):
+                d.ctrl[:] = ctrl[i, j]
+                mujoco.mj_step(models[i], d)
+                _ = d.sensordata[0]
+
+    t_py, _ = timed(python_loop, repeat=1)
+    sps = {
+        "sweep2": nsteps / t_sweep2,
+        "sweep1": nsteps / t_sweep1,
+        "raw": nsteps / t_raw,
+        "python": sub * nstep / t_py,
+    }
+    print("\n(a) MuJoCo sweep path [trajectory-steps/s]")
+    print(f"  sweep path, 2 threads   {sps['sweep2']:12.3e}")
+    print(f"  sweep path, 1 thread    {sps['sweep1']:12.3e}")
+    print(f"  raw rollout ceiling     {sps['raw']:12.3e}   (precomputed controls, 2 threads)")
+    print(f"  Python mj_step loop     {sps['python']:12.3e}   ({sub} cases)")
+    r_ceiling = sps["sweep2"] / sps["raw"]
+    r_threads = sps["sweep2"] / sps["sweep1"]
+    print(
+        f"  sweep / ceiling = {r_ceiling:.2f} (target ≥ 0.80), 2 threads / 1 thread = "
+        f"{r_threads:.2f} (target ≥ 1.7), sweep / Python loop = {sps['sweep2'] / sps['python']:.1f}"
+    )
+
+    # (b) Batched analytic engine, at MuJoCo's step, and one scipy solve_ivp per case.
+    simulate_batch(sc[:2], arm, timestep_s=DT)  # compile (cached on disk after the first run)
+    t_an, _ = timed(lambda: simulate_batch(sc, arm, timestep_s=DT))
+    t_an_default, _ = timed(lambda: simulate_batch(sc, arm))
+    nsc = 3
+    t_ivp, _ = timed(lambda: [simulate_analytic(s, arm=arm) for s in sc[:nsc]], repeat=1)
+    sps_an, sps_ivp = nsteps / t_an, nsc * nstep / t_ivp
+    print("\n(b) batched analytic engine [trajectory-steps/s, steps of 0.25 ms]")
+    print(
+        f"  batched RK4 (numba)     {sps_an:12.3e}   (at its default 0.5 ms step: "
+        f"{nsteps / t_an_default:.3e} equivalent)"
+    )
+    print(f"  scipy solve_ivp / case  {sps_ivp:12.3e}   ({nsc} cases, DOP853 rtol 1e-10)")
+    print(
+        f"  batched / MuJoCo sweep (2 threads) = {sps_an / sps['sweep2']:.2f} (target ≥ 4), "
+        f"batched / solve_ivp = {sps_an / sps_ivp:.0f}"
+    )
+
+    # (c) Trajectory building as a share of the sweep.
+    _half_step_command.cache_clear()
+    t0 = time.perf_counter()
+    for s in sc:
+        step_controls(s, arm, DT, nstep)
+        s.path.evaluate(sample_times(end, 1e-3))
+    t_build = time.perf_counter() - t0
+    print("\n(c) trajectory building")
+    print(
+        f"  cold build of {len(sc)} cases' controls: {t_build:.3f} s = "
+        f"{100 * t_build / t_sweep_cold:.1f} % of a cold sweep ({t_sweep_cold:.2f} s) "
+        "(target < 10 %)"
+    )
+
+    # (d) Memory: many chunks of variant III, RSS after each.
+    big = cases(a.memory_cases)
+    rss = []
+    t0 = time.perf_counter()
+    with rollout.Rollout(nthread=2) as pool:
+        for lo in range(0, len(big), 32):
+            simulate_mujoco_batch(big[lo : lo + 32], pool=pool)
+            rss.append(rss_mb())
+    took = time.perf_counter() - t0
+    first = rss[min(len(rss) - 1, 3)]
+    print("\n(d) memory")
+    print(
+        f"  {len(big)} cases in chunks of 32 in {took:.1f} s: peak RSS {max(rss):.0f} MB; after "
+        f"chunk 4 {first:.0f} MB, after the last {rss[-1]:.0f} MB (growth "
+        f"{rss[-1] - first:+.0f} MB)"
+    )
+
+
+if __name__ == "__main__":
+    main()
