@@ -4,8 +4,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-# Debian packages: Mesa's GL and EGL libraries, which MuJoCo's renderer loads.
-DEBIAN_PACKAGES=(libegl1 libgl1)
+# Debian packages: Mesa's EGL/GL (offscreen renders without a GPU), OSMesa (the fallback), and
+# Xvfb with xauth (a virtual display for the passive-viewer test).
+DEBIAN_PACKAGES=(libegl1 libgl1 libgl1-mesa-dri libosmesa6 xvfb xauth)
 missing=()
 for pkg in "${DEBIAN_PACKAGES[@]}"; do
   dpkg -s "$pkg" >/dev/null 2>&1 || missing+=("$pkg")

@@ -93,5 +93,6 @@ def test_readme_remedies_table_is_what_reproduce_prints(study):
     readme = (ROOT / "README.md").read_text()
     block = re.search(r"<!-- remedies:start -->\n(.*?)\n<!-- remedies:end -->", readme, re.S)
     assert block is not None and block.group(1).strip() == table
-    assert summary["frontier_with_model_error_mps"]["feedforward@1mm"] == pytest.approx(0.742,
-                                                                                        rel=0.01)
+    assert summary["frontier_with_model_error_mps"]["feedforward@1mm"] == pytest.approx(
+        0.742, rel=0.01
+    )

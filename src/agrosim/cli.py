@@ -6,6 +6,8 @@ Every user error ends as one line on stderr, ``agrosim: error: …``, and exit c
 from __future__ import annotations
 
 import argparse
+import os
+import subprocess
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -256,6 +258,41 @@ def cmd_sweep(a: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_render(a: argparse.Namespace) -> int:
+    """Simulate one scenario and write its video, GIF and key frames."""
+    from agrosim.engines import simulate_mujoco
+    from agrosim.output import check_output_dir, staged_output
+    from agrosim.render import RenderSettings, render_run
+
+    s = scenario_from_args(a)
+    settings = RenderSettings(a.width, a.height, a.fps, a.magnify)
+    check_output_dir(a.out)
+    r = simulate_mujoco(s, a.model)
+    with staged_output(a.out) as tmp:
+        names = render_run(r, tmp, settings)
+    print(
+        f"rendered variant {s.name}: {int(r.t[-1] * a.fps) + 1} frames at {a.fps} fps, "
+        f"{a.width}×{a.height}, deflection ×{a.magnify:g} (OpenGL: {os.environ['MUJOCO_GL']})"
+    )
+    print(f"wrote {Path(a.out) / names[0]}, " + ", ".join(names[1:]))
+    return 0
+
+
+def cmd_view(a: argparse.Namespace) -> int:
+    """Play one scenario in MuJoCo's passive viewer."""
+    from agrosim.view import view
+
+    s = scenario_from_args(a)
+    print(
+        f"viewer opened: variant {s.name}, T = {s.duration_s:.3f} s + tail {s.tail_s:g} s",
+        flush=True,
+    )
+    stats = view(s, seconds=a.seconds, realtime=not a.fast, loop=a.loop)
+    print(f"stepped {stats.steps} steps, {stats.frames} frames, t = {stats.sim_time_s:.3f} s")
+    print("viewer closed")
+    return 0
+
+
 def format_table(summary: dict[str, Any]) -> str:
     """The short table of max errors that ``simulate`` prints, in [mm]."""
     rows = [
@@ -355,6 +392,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
 
+    p = sub.add_parser("render", help="headless video of a run (MP4, GIF, key frames)")
+    _scenario_args(p)
+    p.add_argument("--magnify", type=float, default=1.0, help="draw the deflection ×N")
+    p.add_argument("--width", type=int, default=960, help="frame width [px] (even)")
+    p.add_argument("--height", type=int, default=540, help="frame height [px] (even)")
+    p.add_argument("--fps", type=int, default=30, help="frames per simulated second")
+    p.add_argument("--out", metavar="DIR", required=True, help="write render.mp4, .gif, PNGs")
+    p.set_defaults(func=cmd_render)
+
+    p = sub.add_parser("view", help="play a run in MuJoCo's passive viewer (needs a display)")
+    _scenario_args(p)
+    p.add_argument("--seconds", type=float, help="close after this much wall time [s]")
+    p.add_argument("--loop", action="store_true", help="replay the run until closed")
+    p.add_argument("--fast", action="store_true", help="as fast as possible, not real time")
+    p.set_defaults(func=cmd_view)
+
     p = sub.add_parser("reproduce", help="the paper's study end to end, with its report")
     p.add_argument("--out", metavar="DIR", required=True, help="write report.md, report.html")
     p.add_argument("--quiet", action="store_true", help="no progress display")
@@ -381,6 +434,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``agrosim``; returns the exit code."""
     parser = build_parser()
     a = parser.parse_args(argv)
+    if a.command == "render" and not os.environ.get("MUJOCO_GL"):
+        # MuJoCo fixes its OpenGL backend when first imported (already done here): pick one
+        # that works on this machine and run the command again in a process that uses it.
+        try:
+            from agrosim.render import choose_backend
+
+            backend = choose_backend()
+        except AgrosimError as exc:
+            print(f"agrosim: error: {exc}", file=sys.stderr)
+            return EXIT_USAGE
+        args = list(argv) if argv is not None else sys.argv[1:]
+        env = {**os.environ, "MUJOCO_GL": backend}
+        return subprocess.run(
+            [sys.executable, "-m", "agrosim.cli", *args], env=env, check=False
+        ).returncode
     try:
         return int(a.func(a))
     except AgrosimError as exc:

@@ -518,8 +518,11 @@ def remedies_table(summary: dict[str, Any]) -> tuple[list[str], list[list[str]]]
     """README table: variant III's max ‖Δp‖ per remedy and model error, and the 1 mm frontier."""
     robust = summary["robustness"]
     perts = list(dict.fromkeys(r["perturbation"] for r in robust))
-    cell = {(r["remedy"], r["perturbation"]): r["max_norm_error_m"] for r in robust
-            if r["variant"] == "III"}
+    cell = {
+        (r["remedy"], r["perturbation"]): r["max_norm_error_m"]
+        for r in robust
+        if r["variant"] == "III"
+    }
     rows = []
     for rem in REMEDIES:
         f1 = summary["frontier_mps"][f"{rem}@1mm"]
