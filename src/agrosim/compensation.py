@@ -174,7 +174,7 @@ def _relative_filter(
 
     end = max(float(np.max(t)), ODE_STEP_S)
     n = int(np.ceil(end / ODE_STEP_S)) + 1
-    grid = ODE_STEP_S * np.arange(n)
+    grid = ODE_STEP_S * np.arange(n, dtype=np.float64)
     u = _pinocchio_along(scenario, arm, grid, _rnea(model))[0] / k  # τ/k at the nodes
     q0 = scenario.reference(arm, np.zeros(1))[1][0]
     e0 = pin.computeGeneralizedGravity(model, model.createData(), q0) / k

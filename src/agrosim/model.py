@@ -118,7 +118,7 @@ class ArmParameters:
         return replace(self, J_X2=value, J_X3=value)
 
 
-def _check(condition: bool, path: str, what: str) -> None:
+def _check(condition: bool | np.bool_, path: str, what: str) -> None:
     if not condition:
         raise ModelError(f"model file {path!r}: {what}")
 

@@ -20,7 +20,7 @@ from agrosim.compensation import COMPENSATIONS
 from agrosim.sweep import SweepGrid, run_sweep
 
 REMEDIES = COMPENSATIONS
-PERTURBATIONS: dict[str, tuple[dict[str, float], float]] = {
+PERTURBATIONS: dict[str, tuple[dict[str, Any], float]] = {
     "nominal": ({}, 0.0),
     "mass +10 %": ({"controller_mass_scale": 1.1}, 0.0),
     "mass −10 %": ({"controller_mass_scale": 0.9}, 0.0),
@@ -84,7 +84,7 @@ class Frontier:
 
 
 def _errors(
-    vmax: list[float], remedies: list[str], damping: str | None, errors: dict[str, float]
+    vmax: list[float], remedies: list[str], damping: str | None, errors: dict[str, Any]
 ) -> list[float]:
     """Max ‖Δp‖ for paired (v_max, remedy) cases, in order."""
     cases = list(zip(vmax, remedies, strict=True))

@@ -6,6 +6,7 @@ import base64
 import html
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 
 @dataclass
@@ -13,7 +14,7 @@ class Report:
     """Headings, paragraphs, tables and figures, in order."""
 
     title: str
-    blocks: list[tuple[str, object]] = field(default_factory=list)
+    blocks: list[tuple[str, Any]] = field(default_factory=list)
 
     def heading(self, text: str) -> None:
         """A section heading."""
@@ -44,15 +45,15 @@ class Report:
             elif kind == "p":
                 out += [str(value), ""]
             elif kind == "ul":
-                out += [f"- {item}" for item in value] + [""]  # type: ignore[attr-defined]
+                out += [f"- {item}" for item in value] + [""]
             elif kind == "table":
-                header, rows = value  # type: ignore[misc]
+                header, rows = value
                 out.append("| " + " | ".join(_cell(h) for h in header) + " |")
                 out.append("|" + "---|" * len(header))
                 out += ["| " + " | ".join(_cell(c) for c in r) + " |" for r in rows]
                 out.append("")
             elif kind == "img":
-                path, caption = value  # type: ignore[misc]
+                path, caption = value
                 out += [f"![{caption}]({path.name})", "", f"*{caption}*", ""]
         return "\n".join(out)
 
@@ -65,17 +66,17 @@ class Report:
             elif kind == "p":
                 body.append(f"<p>{_inline(str(value))}</p>")
             elif kind == "ul":
-                items = "".join(f"<li>{_inline(i)}</li>" for i in value)  # type: ignore[attr-defined]
+                items = "".join(f"<li>{_inline(i)}</li>" for i in value)
                 body.append(f"<ul>{items}</ul>")
             elif kind == "table":
-                header, rows = value  # type: ignore[misc]
+                header, rows = value
                 head = "".join(f"<th>{_inline(h)}</th>" for h in header)
                 trs = "".join(
                     "<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in r) + "</tr>" for r in rows
                 )
                 body.append(f"<table><thead><tr>{head}</tr></thead><tbody>{trs}</tbody></table>")
             elif kind == "img":
-                path, caption = value  # type: ignore[misc]
+                path, caption = value
                 data = base64.b64encode(Path(path).read_bytes()).decode()
                 body.append(
                     f'<figure><img alt="{html.escape(caption)}" '

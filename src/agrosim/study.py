@@ -101,7 +101,7 @@ def choice_study(arm: ArmParameters) -> list[ChoiceResult]:
                 ChoiceResult(
                     {**c, "equations": equations},
                     tuple(float(x) for x in m[:, 2]),  # type: ignore[arg-type]
-                    tuple(tuple(float(x) for x in row) for row in m),
+                    tuple(tuple(float(x) for x in row) for row in m),  # type: ignore[misc]
                 )
             )
     return sorted(results, key=lambda r: r.worst_rel)
@@ -111,7 +111,7 @@ def scan(
     arm: ArmParameters, base: Scenario, equations: str, field: str, values: NDArray[np.float64]
 ) -> list[ChoiceResult]:
     """The three maxima for each value of one scenario field, the rest as in ``base``."""
-    bases = [replace(base, **{field: float(x)}) for x in values]
+    bases = [replace(base, **{field: float(x)}) for x in values]  # type: ignore[arg-type]
     maxima = _run(arm, bases, equations)
     out = []
     for b, m in zip(bases, maxima, strict=True):
@@ -125,7 +125,7 @@ def scan(
             ChoiceResult(
                 choice,
                 tuple(float(v) for v in m[:, 2]),  # type: ignore[arg-type]
-                tuple(tuple(float(v) for v in row) for row in m),
+                tuple(tuple(float(v) for v in row) for row in m),  # type: ignore[misc]
             )
         )
     return out

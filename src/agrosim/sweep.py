@@ -116,7 +116,7 @@ class SweepGrid:
     def cases(self) -> list[tuple[Scenario, float]]:
         """Every case as (scenario, payload [kg]), in grid order; each scenario is validated."""
         amaxes: Sequence[float | None] = self.amax_mps2 if self.amax_mps2 is not None else (None,)
-        out = []
+        out: list[tuple[Scenario, float]] = []
         for v, a, k, c, d, mp, comp, p0, p1 in itertools.product(
             self.vmax_mps,
             amaxes,
@@ -139,8 +139,8 @@ class SweepGrid:
                 damping=d,  # type: ignore[arg-type]
                 tail_s=self.tail_s,
                 branch=self.branch,  # type: ignore[arg-type]
-                initial=self.initial,
-                profile=self.profile,  # type: ignore[arg-type]
+                initial=self.initial,  # type: ignore[arg-type]
+                profile=self.profile,
                 compensation=comp,
                 controller_mass_scale=self.controller_mass_scale,
                 controller_stiffness_scale=self.controller_stiffness_scale,
@@ -185,7 +185,7 @@ def load_grid(path: str | Path) -> SweepGrid:
             data[key] = [v] if v and not isinstance(v[0], list) else v
     try:
         return SweepGrid(
-            **{
+            **{  # type: ignore[arg-type]
                 k: tuple(tuple(x) if isinstance(x, list) else x for x in v)
                 if isinstance(v, list)
                 else v

@@ -18,7 +18,7 @@ def sample_times(end_time_s: float, sample_period_s: float) -> NDArray[np.float6
     if not (math.isfinite(sample_period_s) and sample_period_s > 0):
         raise ScenarioError(f"sample period = {sample_period_s!r} s must be finite and > 0")
     n = math.floor(end_time_s / sample_period_s + 1e-9)
-    return sample_period_s * np.arange(n + 1)
+    return sample_period_s * np.arange(n + 1, dtype=np.float64)
 
 
 def steps_per_sample(sample_period_s: float, timestep_s: float) -> int:

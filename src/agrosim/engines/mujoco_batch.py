@@ -93,6 +93,7 @@ def simulate_mujoco_batch(
     previous = mujoco.get_mju_user_warning()
     mujoco.set_mju_user_warning(lambda _msg: None)  # reported below, as one line
     try:
+        assert states0 is not None  # at least one case
         state = np.empty((B, nstep, states0.shape[1]))
         sensordata = np.empty((B, nstep, models[0].nsensordata))
         pool.rollout(
