@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from agrosim.model import ArmParameters
 from agrosim.scenario import Scenario
 
 
@@ -74,3 +75,14 @@ class SimulationResult:
         d["stiffness_nm_per_rad"] = self.settings.get("stiffness_nm_per_rad")
         d["damping_nms_per_rad"] = self.settings.get("damping_nms_per_rad")
         return d
+
+
+def drive_settings(scenario: Scenario, arm: ArmParameters, payload_kg: float) -> dict[str, Any]:
+    """The drive part of an engine's settings: the plant's k and c, the remedy, the payload."""
+    k, c = scenario.drive_parameters(arm)
+    return {
+        "stiffness_nm_per_rad": k.tolist(),
+        "damping_nms_per_rad": c.tolist(),
+        "compensation": scenario.compensation,
+        "payload_kg": payload_kg,
+    }

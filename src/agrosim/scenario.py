@@ -200,6 +200,28 @@ def variant(name: str, **overrides: Any) -> Scenario:
 SCENARIO_KEYS = {f.name for f in fields(Scenario)} | {"variant"}
 
 
+def read_toml(path: str | Path, kind: str, allowed: set[str]) -> dict[str, Any]:
+    """A TOML file's table, its keys checked against ``allowed``.
+
+    Raises:
+        ScenarioError: the file cannot be read, is not TOML, or has unknown keys (one line).
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except OSError as exc:
+        raise ScenarioError(f"{kind} file {str(path)!r} cannot be read: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{kind} file {str(path)!r} is not valid TOML: {exc}") from None
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise ScenarioError(
+            f"{kind} file {str(path)!r} has unknown key(s) {', '.join(unknown)}; "
+            f"allowed: {', '.join(sorted(allowed))}"
+        )
+    return data
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Read a scenario from a TOML file (keys: the :class:`Scenario` fields, or ``variant``).
 
@@ -207,20 +229,7 @@ def load_scenario(path: str | Path) -> Scenario:
         ScenarioError: the file is missing, not valid TOML, has unknown keys or wrong types.
     """
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ScenarioError(f"scenario file {str(path)!r} cannot be read: {exc.strerror}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"scenario file {str(path)!r} is not valid TOML: {exc}") from None
-    unknown = sorted(set(data) - SCENARIO_KEYS)
-    if unknown:
-        raise ScenarioError(
-            f"scenario file {str(path)!r} has unknown key(s) {', '.join(unknown)};"
-            f" allowed: {', '.join(sorted(SCENARIO_KEYS))}"
-        )
+    data = read_toml(path, "scenario", SCENARIO_KEYS)
     for key in ("damping", "branch", "initial", "profile", "compensation", "name", "variant"):
         if key in data and not isinstance(data[key], str):
             raise ScenarioError(

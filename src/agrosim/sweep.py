@@ -10,7 +10,6 @@ from __future__ import annotations
 import csv
 import itertools
 import math
-import sys
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -20,18 +19,23 @@ import numpy as np
 
 from agrosim.drives import DAMPING_READINGS, DEFAULT_DAMPING
 from agrosim.errors import ScenarioError
-from agrosim.scenario import TABLE1_END_M, TABLE1_START_M, Scenario
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+from agrosim.scenario import TABLE1_END_M, TABLE1_START_M, Scenario, read_toml
 
 ENGINES = ("mujoco", "analytic")
 DEFAULT_CHUNK = {"mujoco": 32, "analytic": 64}
 """Cases per chunk: enough to fill every core, small enough to keep a chunk's buffers ~100 MB."""
 
 Point = tuple[float, float, float]
+VALUE_FIELDS = (
+    "vmax_mps",
+    "amax_mps2",
+    "stiffness_nm_per_rad",
+    "damping_nms_per_rad",
+    "damping",
+    "payload_kg",
+    "compensation",
+)
+"""The grid's fields that take a list of scalar values (``start_m``, ``end_m`` take points)."""
 
 
 @dataclass(frozen=True)
@@ -100,17 +104,7 @@ class SweepGrid:
     @property
     def swept(self) -> list[str]:
         """Parameters with more than one value (the columns worth plotting against)."""
-        names = [
-            "vmax_mps",
-            "amax_mps2",
-            "stiffness_nm_per_rad",
-            "damping_nms_per_rad",
-            "damping",
-            "payload_kg",
-            "compensation",
-            "start_m",
-            "end_m",
-        ]
+        names = [*VALUE_FIELDS, "start_m", "end_m"]
         return [n for n in names if getattr(self, n) is not None and len(getattr(self, n)) > 1]
 
     def cases(self) -> list[tuple[Scenario, float]]:
@@ -155,28 +149,8 @@ GRID_KEYS = {f.name for f in fields(SweepGrid)}
 
 def load_grid(path: str | Path) -> SweepGrid:
     """Read a :class:`SweepGrid` from TOML; lists for swept values, scalars for fixed ones."""
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except OSError as exc:
-        raise ScenarioError(f"grid file {str(path)!r} cannot be read: {exc.strerror}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"grid file {str(path)!r} is not valid TOML: {exc}") from None
-    unknown = sorted(set(data) - GRID_KEYS)
-    if unknown:
-        raise ScenarioError(
-            f"grid file {str(path)!r} has unknown key(s) {', '.join(unknown)}; "
-            f"allowed: {', '.join(sorted(GRID_KEYS))}"
-        )
-    for key in (
-        "vmax_mps",
-        "amax_mps2",
-        "stiffness_nm_per_rad",
-        "damping_nms_per_rad",
-        "damping",
-        "payload_kg",
-        "compensation",
-    ):
+    data = read_toml(path, "grid", GRID_KEYS)
+    for key in VALUE_FIELDS:
         if key in data and not isinstance(data[key], list):
             data[key] = [data[key]]
     for key in ("start_m", "end_m"):

@@ -25,7 +25,7 @@ from agrosim.equilibrium import static_equilibrium
 from agrosim.errors import SimulationError
 from agrosim.kinematics import forward
 from agrosim.model import ArmParameters, load_parameters
-from agrosim.result import SimulationResult
+from agrosim.result import SimulationResult, drive_settings
 from agrosim.scenario import Scenario
 
 DEFAULT_RTOL = 1e-10
@@ -112,10 +112,7 @@ def simulate_analytic(
         "equations": equations,
         "sample_period_s": sample_period_s,
         "rhs_evaluations": nfev,
-        "stiffness_nm_per_rad": scenario.drive_parameters(nominal)[0].tolist(),
-        "damping_nms_per_rad": scenario.drive_parameters(nominal)[1].tolist(),
-        "compensation": scenario.compensation,
-        "payload_kg": payload_kg,
+        **drive_settings(scenario, nominal, payload_kg),
         "scipy_version": scipy.__version__,
     }
     return SimulationResult(

@@ -27,7 +27,7 @@ from agrosim.drives import configure_mujoco
 from agrosim.engines.grid import DEFAULT_SAMPLE_PERIOD_S, sample_times, steps_per_sample
 from agrosim.errors import SimulationError
 from agrosim.model import ArmParameters, load_mujoco, model_path, parameters_from_model
-from agrosim.result import SimulationResult
+from agrosim.result import SimulationResult, drive_settings
 from agrosim.scenario import Scenario
 
 Integrator = Literal["RK4", "implicitfast", "Euler", "implicit"]
@@ -192,10 +192,7 @@ def simulate_mujoco(
         "timestep_s": timestep_s,
         "sample_period_s": sample_period_s,
         "control_timing": control_timing,
-        "stiffness_nm_per_rad": scenario.drive_parameters(arm)[0].tolist(),
-        "damping_nms_per_rad": scenario.drive_parameters(arm)[1].tolist(),
-        "compensation": scenario.compensation,
-        "payload_kg": payload_kg,
+        **drive_settings(scenario, arm, payload_kg),
         "mujoco_version": mujoco.__version__,
     }
     return SimulationResult("mujoco", scenario, t_out, p_cmd, p, q_cmd, q, settings)
