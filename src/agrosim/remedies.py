@@ -15,7 +15,6 @@ from typing import Any
 
 import numpy as np
 
-from agrosim.checks import JOINT_SPEED_LIMIT_RAD_S
 from agrosim.compensation import COMPENSATIONS
 from agrosim.sweep import SweepGrid, run_sweep
 
@@ -194,8 +193,3 @@ def plot_frontier(f: Frontier, path: Any) -> None:
     ax.legend(title="compensation", fontsize=8)
     fig.savefig(path, dpi=120)
     plt.close(fig)
-
-
-def joint_limit_note() -> str:
-    """One sentence on the joint-speed limit the frontier respects."""
-    return f"joint speeds above {JOINT_SPEED_LIMIT_RAD_S:.3f} rad/s (2π, the paper's limit)"

@@ -18,10 +18,10 @@ from typing import Any
 import numpy as np
 
 from agrosim.drives import DAMPING_READINGS, DEFAULT_DAMPING
+from agrosim.engines import ENGINES
 from agrosim.errors import ScenarioError
 from agrosim.scenario import TABLE1_END_M, TABLE1_START_M, Scenario, read_toml
 
-ENGINES = ("mujoco", "analytic")
 DEFAULT_CHUNK = {"mujoco": 32, "analytic": 64}
 """Cases per chunk: enough to fill every core, small enough to keep a chunk's buffers ~100 MB."""
 
@@ -171,17 +171,7 @@ def load_grid(path: str | Path) -> SweepGrid:
 
 
 COLUMNS = (
-    [
-        "case",
-        "engine",
-        "vmax_mps",
-        "amax_mps2",
-        "stiffness_nm_per_rad",
-        "damping_nms_per_rad",
-        "damping",
-        "payload_kg",
-        "compensation",
-    ]
+    ["case", "engine", *VALUE_FIELDS]
     + [f"start_{a}_m" for a in "xyz"]
     + [f"end_{a}_m" for a in "xyz"]
     + ["profile", "branch", "initial", "tail_s", "duration_s"]
