@@ -11,6 +11,7 @@ the batch size, not with the number of batches.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -95,7 +96,12 @@ def simulate_batch(
     for i, s in enumerate(scenarios):
         a = base.with_payload(float(payload[i]))
         s.check(a)
-        q_cmd[i], qd_cmd[i] = half_step_command(s, base, timestep_s, nstep)  # payload unknown
+        # Each case's command up to its own end only (the kernel stops there), then held:
+        # in a batch of mixed durations the short cases do not pay for the longest one.
+        own = min(t_samples.size - 1, math.floor(s.end_time_s / sample_period_s + 1e-9)) * stride
+        q, qd = half_step_command(s, base, timestep_s, own)  # the controller knows no payload
+        q_cmd[i, : q.shape[0]], q_cmd[i, q.shape[0] :] = q, q[-1]
+        qd_cmd[i, : qd.shape[0]], qd_cmd[i, qd.shape[0] :] = qd, qd[-1]
         p_cmd[i] = s.path.evaluate(t_samples)[0]
         k, c = effective_drive(s, base)
         params[i] = case_parameters(a, k, c, s)

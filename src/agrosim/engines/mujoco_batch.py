@@ -9,6 +9,7 @@ leave this module.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -76,7 +77,10 @@ def simulate_mujoco_batch(
         m = prepare_model(s, path, timestep_s, integrator, float(payload[i]))
         scratch = scratch if scratch is not None else mujoco.MjData(m)
         s.check(arm)
-        controls[i] = step_controls(s, arm, timestep_s, nstep)
+        # Controls up to the case's own last sample, then held (masked out of the maxima).
+        own = min(nsample - 1, math.floor(s.end_time_s / sample_period_s + 1e-9)) * stride + 1
+        controls[i, :own] = step_controls(s, arm, timestep_s, own)
+        controls[i, own:] = controls[i, own - 1]
         p_cmd[i] = s.path.evaluate(t_samples)[0]
         x0 = initial_state(m, s, DriveCommand(s, arm).at_rest(), controls[i, 0], scratch)
         if states0 is None:
