@@ -20,10 +20,9 @@ def _env(**extra: str) -> dict[str, str]:
     return {**env, **extra}
 
 
-@pytest.fixture(scope="module")
-def rendered(tmp_path_factory):
-    out = tmp_path_factory.mktemp("render") / "r"
-    r = subprocess.run(
+def _render(out, *args: str, **env: str) -> subprocess.CompletedProcess[str]:
+    """``agrosim render --variant III ARGS --out OUT`` in a fresh process."""
+    return subprocess.run(
         [
             sys.executable,
             "-m",
@@ -31,22 +30,21 @@ def rendered(tmp_path_factory):
             "render",
             "--variant",
             "III",
-            "--magnify",
-            "20",
-            "--width",
-            "320",
-            "--height",
-            "180",
-            "--fps",
-            "10",
+            *args,
             "--out",
             str(out),
         ],
         capture_output=True,
         text=True,
-        env=_env(),
+        env=_env(**env),
         check=False,
     )
+
+
+@pytest.fixture(scope="module")
+def rendered(tmp_path_factory):
+    out = tmp_path_factory.mktemp("render") / "r"
+    r = _render(out, "--magnify", "20", "--width", "320", "--height", "180", "--fps", "10")
     assert r.returncode == 0, r.stderr
     return out, r.stdout
 
@@ -98,27 +96,8 @@ def test_video_has_the_frames_its_duration_and_rate_imply(rendered):
 
 @pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="needs Debian's xvfb")
 def test_osmesa_fallback_renders(tmp_path):
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "agrosim.cli",
-            "render",
-            "--variant",
-            "III",
-            "--width",
-            "160",
-            "--height",
-            "90",
-            "--fps",
-            "5",
-            "--out",
-            str(tmp_path / "o"),
-        ],
-        capture_output=True,
-        text=True,
-        env=_env(MUJOCO_GL="osmesa"),
-        check=False,
+    r = _render(
+        tmp_path / "o", "--width", "160", "--height", "90", "--fps", "5", MUJOCO_GL="osmesa"
     )
     assert r.returncode == 0, r.stderr
     assert _frame(tmp_path / "o", "end").std() > 10

@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from agrosim.errors import WorkspaceError
-from agrosim.kinematics import check_reachable, joint_motion
+from agrosim.kinematics import check_reachable, format_point, joint_motion
 from agrosim.model import ArmParameters
 
 SINGULAR_MARGIN_M = 1e-3
@@ -26,22 +26,12 @@ CHECK_SAMPLES = 2001
 """Points along the path at which IK and the singularity margins are checked."""
 
 
-def _fmt(p: np.ndarray) -> str:
-    return "(" + ", ".join(f"{x:.6g}" for x in p) + ")"
-
-
 def check_path(arm: ArmParameters, scenario) -> None:
     """Raise :class:`WorkspaceError` if IK cannot follow the scenario's path everywhere.
 
     Only the path and the geometry matter, so a path that passed once is not checked again.
     """
-    _check_path(
-        replace(arm, **dict.fromkeys(_DYNAMIC, 0.0), stiffness=(0.0,) * 3, damping=(0.0,) * 3),
-        scenario.path,
-    )
-
-
-_DYNAMIC = ("m2", "m3", "r2", "r3", "J_Y1", "J_X2", "J_Y2", "J_Z2", "J_X3", "J_Y3", "J_Z3", "g")
+    _check_path(arm.geometry(), scenario.path)
 
 
 @functools.lru_cache(maxsize=1024)
@@ -55,8 +45,8 @@ def _check_path(arm: ArmParameters, path) -> None:
     axis_dist = float(np.hypot(closest[0], closest[1]))
     if axis_dist < SINGULAR_MARGIN_M:
         raise WorkspaceError(
-            f"the path passes {axis_dist:.3g} m from the base axis at {_fmt(closest)} m, where θ1 "
-            f"is undefined; keep it at least {SINGULAR_MARGIN_M:g} m away"
+            f"the path passes {axis_dist:.3g} m from the base axis at {format_point(closest)} m, "
+            f"where θ1 is undefined; keep it at least {SINGULAR_MARGIN_M:g} m away"
         )
     t = np.linspace(0.0, path.duration_s, CHECK_SAMPLES)
     s, _, _ = path.profile.evaluate(t)
@@ -69,9 +59,9 @@ def _check_path(arm: ArmParameters, path) -> None:
     if margin[i] < SINGULAR_MARGIN_M:
         pose = "stretched" if outer - r[i] < SINGULAR_MARGIN_M else "folded"
         raise WorkspaceError(
-            f"the path reaches a singular pose (arm {pose}) at t = {t[i]:.4g} s, P = {_fmt(p[i])}"
-            f" m, {r[i]:.6g} m from the shoulder; keep that distance between "
-            f"{inner + SINGULAR_MARGIN_M:g} and {outer - SINGULAR_MARGIN_M:g} m"
+            f"the path reaches a singular pose (arm {pose}) at t = {t[i]:.4g} s, "
+            f"P = {format_point(p[i])} m, {r[i]:.6g} m from the shoulder; keep that distance "
+            f"between {inner + SINGULAR_MARGIN_M:g} and {outer - SINGULAR_MARGIN_M:g} m"
         )
 
 

@@ -308,6 +308,7 @@ def format_table(summary: dict[str, Any]) -> str:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``agrosim`` and its subcommands."""
+    from agrosim.engines import ENGINES
     from agrosim.engines.mujoco import DEFAULT_INTEGRATOR, DEFAULT_TIMESTEP_S
 
     parser = _Parser(prog="agrosim", description="Simulate the paper's compliant RRR agro-robot.")
@@ -316,7 +317,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("simulate", help="simulate one scenario on one engine")
     _scenario_args(p)
-    p.add_argument("--engine", choices=("mujoco", "analytic"), default="mujoco")
+    p.add_argument("--engine", choices=ENGINES, default="mujoco")
     p.add_argument(
         "--integrator",
         choices=("RK4", "implicitfast", "Euler", "implicit"),
@@ -383,7 +384,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--initial", choices=("equilibrium", "undeflected"), default="equilibrium")
     g.add_argument("--tail", type=float, default=0.5, help="settling time [s]")
     _control_args(g, many=True)
-    p.add_argument("--engine", choices=("mujoco", "analytic"), default="mujoco")
+    p.add_argument("--engine", choices=ENGINES, default="mujoco")
     p.add_argument("--chunk-size", type=int, help="cases per batched call")
     p.add_argument("--threads", type=int, help="rollout threads (default: one per core)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, e.g. tcp://host:8786")

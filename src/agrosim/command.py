@@ -73,12 +73,7 @@ def half_step_command(
         return _half_step_command(replace(scenario, name=""), arm, timestep_s, nstep)
     kinematic: dict[str, Any] = dict.fromkeys(("stiffness_nm_per_rad", "damping_nms_per_rad"))
     key = replace(scenario, **kinematic, damping="relative", initial="equilibrium", name="")
-    geometry = replace(arm, **_ZEROS, stiffness=(0.0,) * 3, damping=(0.0,) * 3)
-    return _half_step_command(key, geometry, timestep_s, nstep)
-
-
-_INERTIAL = ("m2", "m3", "r2", "r3", "J_Y1", "J_X2", "J_Y2", "J_Z2", "J_X3", "J_Y3", "J_Z3", "g")
-_ZEROS: dict[str, Any] = dict.fromkeys(_INERTIAL, 0.0)
+    return _half_step_command(key, arm.geometry(), timestep_s, nstep)
 
 
 @functools.lru_cache(maxsize=128)

@@ -53,7 +53,9 @@ def check_reachable(arm: ArmParameters, p: ArrayLike) -> None:
     bad = ~np.isfinite(flat).all(axis=-1)
     if bad.any():
         pt = flat[np.argmax(bad)]
-        raise WorkspaceError(f"point {_fmt(pt)} m is not finite; coordinates must be finite")
+        raise WorkspaceError(
+            f"point {format_point(pt)} m is not finite; coordinates must be finite"
+        )
     r = np.hypot(flat[:, 0], flat[:, 1])
     dist = np.hypot(r, flat[:, 2] - arm.lambda1)
     inner, outer = abs(arm.l2 - arm.l3), arm.l2 + arm.l3
@@ -61,15 +63,15 @@ def check_reachable(arm: ArmParameters, p: ArrayLike) -> None:
     if out.any():
         i = int(np.argmax(out))
         raise WorkspaceError(
-            f"point {_fmt(flat[i])} m is {dist[i]:.6g} m from the shoulder (0, 0, "
+            f"point {format_point(flat[i])} m is {dist[i]:.6g} m from the shoulder (0, 0, "
             f"{arm.lambda1:g}); reachable distances are {inner:g} to {outer:g} m"
         )
     axis = r < BASE_AXIS_TOLERANCE_M
     if axis.any():
         i = int(np.argmax(axis))
         raise WorkspaceError(
-            f"point {_fmt(flat[i])} m lies on the base axis x = y = 0, where θ1 is undefined; "
-            f"keep P at least {BASE_AXIS_TOLERANCE_M:g} m from it"
+            f"point {format_point(flat[i])} m lies on the base axis x = y = 0, where θ1 is "
+            f"undefined; keep P at least {BASE_AXIS_TOLERANCE_M:g} m from it"
         )
 
 
@@ -209,7 +211,7 @@ def joint_motion(
         flat = np.asarray(p, dtype=float).reshape(-1, 3)
         i = int(np.argmax(singular.reshape(-1)))
         raise WorkspaceError(
-            f"point {_fmt(flat[i])} m is at a singular pose (|det J| = "
+            f"point {format_point(flat[i])} m is at a singular pose (|det J| = "
             f"{abs(det.reshape(-1)[i]):.3g} m³, arm stretched, folded or over the base axis); "
             f"keep the path away from the workspace boundary and the base axis"
         )
@@ -254,5 +256,6 @@ def jacobian_solve(arm: ArmParameters, q: ArrayLike, rhs: ArrayLike) -> NDArray[
     )
 
 
-def _fmt(p: NDArray[np.float64]) -> str:
+def format_point(p: NDArray[np.float64]) -> str:
+    """A point as ``(x, y, z)`` with six significant digits, for error messages."""
     return "(" + ", ".join(f"{x:.6g}" for x in p) + ")"

@@ -111,6 +111,32 @@ class ArmParameters:
         shift = self.m3 * (r - self.r3) ** 2 + mass_kg * (self.l3 - r) ** 2
         return replace(self, m3=m, r3=r, J_Y3=self.J_Y3 + shift, J_Z3=self.J_Z3 + shift)
 
+    def geometry(self) -> ArmParameters:
+        """Copy with only λ1, l2, l3 kept and the rest set to 0.
+
+        It keys the caches that need kinematics alone, so that arms differing only in inertia
+        or drives share their entries.
+        """
+        from dataclasses import replace
+
+        inertial = (
+            "m2",
+            "m3",
+            "r2",
+            "r3",
+            "J_Y1",
+            "J_X2",
+            "J_Y2",
+            "J_Z2",
+            "J_X3",
+            "J_Y3",
+            "J_Z3",
+            "g",
+        )
+        return replace(
+            self, **dict.fromkeys(inertial, 0.0), stiffness=(0.0,) * 3, damping=(0.0,) * 3
+        )
+
     def with_axial_inertia(self, value: float) -> ArmParameters:
         """Copy with J_X2 = J_X3 = ``value`` [kg·m²] (0 gives the paper's exact model)."""
         from dataclasses import replace

@@ -320,13 +320,12 @@ def _run_dask(
 
 
 def _check_paths(arm: Any, cases: list[tuple[Scenario, float]]) -> None:
-    """Check each distinct path once (many cases share one)."""
-    seen = set()
+    """Check every case's path before any case runs.
+
+    A path shared by many cases is checked once: :func:`agrosim.checks.check_path` caches.
+    """
     for s, _ in cases:
-        key = (s.start_m, s.end_m, s.vmax_mps, s.amax_mps2, s.profile, s.branch)
-        if key not in seen:
-            seen.add(key)
-            s.check(arm)
+        s.check(arm)
 
 
 def write_results(path: Path, rows: list[dict[str, Any]]) -> None:
