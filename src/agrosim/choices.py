@@ -49,8 +49,10 @@ Branch = Literal["up", "down"]
 ``down`` takes ``−`` (elbow below, θ3 ≥ 0)."""
 InitialState = Literal["equilibrium", "undeflected"]
 """At rest in static equilibrium under gravity, or undeflected (θ = θ_cmd)."""
-ProfileName = Literal["trapezoid", "sine"]
-"""Speed profile along the path: constant-acceleration ramps, or sin² acceleration ramps."""
+ProfileName = Literal["trapezoid", "sine", "scurve", "smooth-jerk"]
+"""Speed profile along the path: constant-acceleration ramps (the paper's reading), sin²
+acceleration ramps, the time-optimal jerk-limited S-curve (``ruckig``), or an S-curve whose jerk
+pulses are sin² shaped (continuous jerk and snap)."""
 Equations = Literal["derived", "printed"]
 """Equations of motion: this project's verified derivation, or eqs (1)–(3) as printed."""
 CompensationName = Literal["none", "static", "feedforward", "feedback"]
@@ -61,8 +63,15 @@ Integrator = Literal["RK4", "implicitfast", "Euler", "implicit"]
 EngineName = Literal["mujoco", "analytic", "analytic-rk4"]
 """``mujoco``: MuJoCo stepping the MJCF model; ``analytic``: the analytic model with an
 adaptive-step solver; ``analytic-rk4``: the analytic model, fixed-step RK4, compiled, batched."""
-ControlTiming = Literal["midpoint", "start"]
-"""Which instant of a MuJoCo step its held command is taken at."""
+ControlTiming = Literal["auto", "midpoint", "start", "mean", "cubic"]
+"""How MuJoCo's controls follow the command between steps: held at the step's ``midpoint`` or
+``start``, held at the command's exact ``mean`` over the step, or ``cubic``: read at every RK4
+stage from MuJoCo's control history (Catmull–Rom cubic through the step nodes). ``auto``: the
+drive's own choice (:mod:`agrosim.engines.mujoco`)."""
+DriveModel = Literal["paper", "two-inertia"]
+"""``paper``: the paper's Kelvin–Voigt drive, an ideal motor putting the commanded angle at the
+spring's end; ``two-inertia``: the elastic joint with rotor inertia, a motor-side position loop
+and a torque limit (:mod:`agrosim.physics.two_inertia`)."""
 
 DEFAULT_DAMPER: DamperReading = "absolute"
 DEFAULT_BRANCH: Branch = "up"
@@ -72,7 +81,8 @@ DEFAULT_EQUATIONS: Equations = "derived"
 DEFAULT_COMPENSATION: CompensationName = "none"
 DEFAULT_INTEGRATOR: Integrator = "RK4"
 DEFAULT_ENGINE: EngineName = "mujoco"
-DEFAULT_CONTROL_TIMING: ControlTiming = "midpoint"
+DEFAULT_CONTROL_TIMING: ControlTiming = "auto"
+DEFAULT_DRIVE: DriveModel = "paper"
 
 DAMPER = Choice(
     "damper",
@@ -93,8 +103,16 @@ PROFILE = Choice(
     "profile",
     get_args(ProfileName),
     DEFAULT_PROFILE,
-    "speed profile: constant-acceleration ramps or sin² ramps",
+    "speed profile: constant-acceleration ramps, sin² ramps, jerk-limited S-curve (ruckig), "
+    "or S-curve with sin² jerk pulses",
 )
+PAPER_PROFILE = Choice(
+    "profile",
+    PROFILE.values[:2],
+    DEFAULT_PROFILE,
+    "the paper's readings of its speed profile: constant-acceleration or sin² ramps",
+)
+"""The profiles the paper's Table 1 can mean (the smooth S-curves are this project's)."""
 EQUATIONS = Choice(
     "equations",
     get_args(Equations),
@@ -113,10 +131,16 @@ CONTROL_TIMING = Choice(
     "control_timing",
     get_args(ControlTiming),
     DEFAULT_CONTROL_TIMING,
-    "instant of a MuJoCo step its held command is taken at",
+    "how MuJoCo's controls follow the command within a step",
+)
+DRIVE = Choice(
+    "drive",
+    get_args(DriveModel),
+    DEFAULT_DRIVE,
+    "drive model: the paper's ideal drive, or a two-inertia drive from a file (--drive FILE.toml)",
 )
 
-MODELLING_CHOICES: tuple[Choice, ...] = (DAMPER, PROFILE, BRANCH, INITIAL, EQUATIONS)
+MODELLING_CHOICES: tuple[Choice, ...] = (DAMPER, PAPER_PROFILE, BRANCH, INITIAL, EQUATIONS)
 """The choices the paper leaves open, crossed in the reproduction study's factorial."""
 SCENARIO_CHOICES: tuple[Choice, ...] = (DAMPER, PROFILE, BRANCH, INITIAL, COMPENSATION)
 """The choices that are fields of a scenario (``equations`` belongs to the analytic engines)."""
@@ -165,3 +189,19 @@ FRONTIER_SEARCH_VMAX_MPS = (0.05, 12.0)
 """Range of the frontier's search over v_max [m/s]."""
 FRONTIER_MODEL_ERROR = "stiffness −10 %"
 """The controller-model error of the second frontier (the worst one for the feedforward)."""
+
+# --- Drives ---------------------------------------------------------------------------------------
+
+DRIVE_PRESETS = ("servo_harmonic",)
+"""Two-inertia drive files shipped with agrosim (``--drive NAME``; ``models/drives/NAME.toml``)."""
+REAL_DRIVE_PRESET = DRIVE_PRESETS[0]
+"""The preset of the reproduction report's real-drive studies."""
+REAL_DRIVE_PROFILE: ProfileName = "smooth-jerk"
+"""Speed profile of the real-drive studies: the exact feedforward of an elastic joint needs a
+reference whose jerk is continuous (c_t = 0 needs the fourth derivative of q)."""
+JERK_TIME_S = 0.05
+"""Default j_max = a_max / JERK_TIME_S of the S-curves: each jerk phase lasts 50 ms [s]."""
+RK4_SUBSTEPS_MAX = 64
+"""Most sub-steps the batched engine splits one step into at clip switches (more: chattering)."""
+LIMIT_SCALES = (1.0, 3.0, 10.0, 30.0, 100.0, 300.0)
+"""Schedule of the paper-limit study: K_p = s·K_p0 and B = B0/s for these s [1]."""

@@ -24,5 +24,9 @@ class ScenarioError(AgrosimError):
     """A scenario parameter is out of its allowed range or of the wrong type."""
 
 
+class DriveError(ScenarioError):
+    """A drive parameter or drive file is invalid, or the drive cannot hold the arm."""
+
+
 class SimulationError(AgrosimError):
     """A simulation diverged or MuJoCo raised a warning."""

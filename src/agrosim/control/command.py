@@ -1,21 +1,34 @@
-"""The drives' command θ_cmd(t), θ̇_cmd(t) of one scenario: the IK reference, or shaped.
+"""The drive command of one scenario: what each drive is told, at any time, in every form.
 
-Built once per scenario (:func:`build_command`), it evaluates exactly and vectorised at any array
-of times. Engines that need the command at single times of their own choosing (the adaptive
-analytic integrator) use :meth:`DriveCommand.segment_interpolant`, a cubic spline of the exact
-command and its rate on a fine grid inside one smooth piece; its error is O(h⁴ max|θ⁗|) at
-h = :data:`INTERPOLATION_STEP_S`, far below anything measured here. Fixed-step engines read the
-command at every half step from :meth:`DriveCommand.half_steps`, cached across scenarios that
-share the path (a sweep over stiffness builds it once).
+Built once per plan (:func:`build_command`). Its *channels* are, for the paper's drive,
+θ_cmd and θ̇_cmd (6 columns) and, for a two-inertia drive, θ_cmd, θ̇_cmd and the feedforward
+torque τ_ff (9 columns; :mod:`agrosim.control.motor`). It evaluates exactly and vectorised at any
+array of times (:meth:`DriveCommand.values`), and gives each engine the form it integrates:
+
+* adaptive engines: :meth:`~DriveCommand.interpolant`, Chebyshev polynomials on cells inside one
+  smooth piece (the command is analytic there, so the error is at rounding level, and unlike a
+  spline it has no kinks an adaptive solver would have to resolve);
+* the batched RK4 engine: :meth:`~DriveCommand.step_table`, the command's one-sided values at the
+  start, middle and end of every step of a grid into which the profile's breakpoints are inserted
+  as nodes — no step straddles a point where the command jumps or kinks;
+* MuJoCo: :meth:`~DriveCommand.held` (one value per step: its midpoint, start or exact mean) and
+  :meth:`~DriveCommand.history` (node values for MuJoCo's interpolated control history).
+
+Without compensation the command depends only on the path, the IK branch and the geometry, so
+the tables are cached on those: sweeps over drive values build them once.
 """
 
 from __future__ import annotations
 
 import functools
+import itertools
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import CubicSpline, PPoly
+from numpy.polynomial import chebyshev
+from numpy.typing import NDArray
 
 from agrosim.control.compensation import (
     PiecewiseTorque,
@@ -24,67 +37,59 @@ from agrosim.control.compensation import (
     gravity_function,
     rnea_function,
 )
+from agrosim.control.motor import ONE_SIDED_S, MotorLaw
 from agrosim.model import ArmParameters
+from agrosim.physics.drives import Drive
+from agrosim.physics.two_inertia import TwoInertiaDrive
 from agrosim.scenario import Scenario
 from agrosim.scenario.path import Reference
 
 Array = NDArray[np.float64]
 
-INTERPOLATION_STEP_S = 2.5e-4
-"""Node spacing of the point-wise command interpolant [s]."""
+CHEBYSHEV_CELL_S = 5e-3
+"""Longest cell of :meth:`DriveCommand.interpolant` [s]."""
+CHEBYSHEV_DEGREE = 11
+"""Polynomial degree per cell (Chebyshev points of the first kind, all strictly inside a cell,
+so a command that steps at a breakpoint is sampled from the piece's own side)."""
+JUMP_TOLERANCE = 1e-9
+"""A one-sided difference at a breakpoint below this [rad, rad/s, N·m] (relative to the
+channel's scale) is no jump: the command is continuous there."""
 
 
-class DriveCommand:
-    """The command of one scenario's drives, for the nominal arm (what the controller knows).
+class _PaperLaw:
+    """θ_cmd, θ̇_cmd of the paper's drive for each compensation (:mod:`.compensation`)."""
 
-    ``reference`` is the commanded motion (the scenario's own, or a reshaped one); the scenario
-    gives the compensation, the drive values and the controller's model errors.
-    """
+    channels = 6
+    link_feedback_gain = 0.0
 
     def __init__(
         self, reference: Reference, scenario: Scenario, arm: ArmParameters, model_file: str
     ) -> None:
-        self.reference = reference
-        self.scenario = scenario
-        self.arm = arm
-        mode = scenario.compensation
+        self.reference, self.scenario, self.arm = reference, scenario, arm
         self._static: PiecewiseTorque | None = None
         self._torque: PiecewiseTorque | None = None
         self._filter: RelativeFilter | None = None
-        self._cache: dict[tuple[float, int], tuple[Array, Array]] = {}
+        mode = scenario.compensation
         if mode == "none":
             return
         k, c = scenario.drive_parameters(arm)
-        self._k_c = k * scenario.controller_stiffness_scale
-        self._c = c
+        self._k_c, self._c = k * scenario.controller_stiffness_scale, c
         model = controller_model(model_file, float(scenario.controller_mass_scale))
-        end_s = reference.duration_s + scenario.tail_s
         if mode == "static":
             self._static = PiecewiseTorque(reference, arm, gravity_function(model))
         elif scenario.damper == "absolute":
             self._torque = PiecewiseTorque(reference, arm, rnea_function(model))
         else:
-            self._filter = RelativeFilter(reference, arm, model, self._k_c, c, end_s)
+            self._filter = RelativeFilter(reference, arm, model, self._k_c, c)
 
-    @property
-    def breakpoints_s(self) -> tuple[float, ...]:
-        """Times in (0, T] where the command is not smooth (the profile's phase changes) [s]."""
-        return self.reference.breakpoints_s
-
-    def sample(self, t: ArrayLike) -> tuple[Array, Array]:
-        """θ_cmd [rad] and θ̇_cmd [rad/s] at times ``t`` [s], each ``t.shape + (3,)``.
-
-        For ``feedback`` it is the equivalent drive's command (see
-        :mod:`agrosim.control.compensation`).
-        """
+    def values(self, t: Array) -> Array:
         s = self.scenario
-        t = np.asarray(t, dtype=float)
         _, q_r, qd_r, qdd_r = self.reference.at(self.arm, t)
         if s.compensation == "none":
-            return q_r, qd_r
+            return np.concatenate([q_r, qd_r], axis=-1)
         if self._static is not None:
             G, G_dot = self._static(t)
-            return q_r + G / self._k_c, qd_r + G_dot / self._k_c
+            return np.concatenate([q_r + G / self._k_c, qd_r + G_dot / self._k_c], axis=-1)
         if self._torque is not None:
             tau, tau_dot = self._torque(t)
             q_ff = q_r + (tau + self._c * qd_r) / self._k_c
@@ -94,68 +99,305 @@ class DriveCommand:
             e, ed = self._filter(t)
             q_ff, qd_ff = q_r + e, qd_r + ed
         if s.compensation == "feedforward":
-            return q_ff, qd_ff
-        g = s.feedback_gain
-        return (q_ff + g * q_r) / (1 + g), (qd_ff + g * qd_r) / (1 + g)
+            return np.concatenate([q_ff, qd_ff], axis=-1)
+        g = s.feedback_gain  # the equivalent drive's command (compensation.effective_drive)
+        return np.concatenate([(q_ff + g * q_r) / (1 + g), (qd_ff + g * qd_r) / (1 + g)], axis=-1)
+
+
+@dataclass(frozen=True)
+class StepTable:
+    """The command on a step grid with the breakpoints inserted, for the batched RK4 engine."""
+
+    times: Array
+    """Node times (N + 1,) [s]: the uniform steps' nodes and the breakpoints, sorted."""
+    values: Array
+    """(N, 3, channels): each interval's one-sided value at its start, its middle, its end."""
+    step: NDArray[np.int64]
+    """(N,): the uniform step index an interval ends on, or −1 (it ends at a breakpoint)."""
+
+
+class DriveCommand:
+    """The command of one scenario's drives, for the nominal arm (what the controller knows)."""
+
+    def __init__(
+        self,
+        reference: Reference,
+        scenario: Scenario,
+        arm: ArmParameters,
+        model_file: str,
+        drive: Drive,
+    ) -> None:
+        """Build the command (module doc).
+
+        Args:
+            reference: The commanded motion (the scenario's own, or a reshaped one).
+            scenario: Gives the compensation, the drive values and the model errors.
+            arm: The nominal arm.
+            model_file: The arm's MJCF file (for the controller's Pinocchio model).
+            drive: The drive the plant has (a two-inertia drive's command needs it).
+        """
+        self.reference = reference
+        self.scenario = scenario
+        self.arm = arm
+        self.law: _PaperLaw | MotorLaw = (
+            MotorLaw(reference, scenario, arm, drive)
+            if isinstance(drive, TwoInertiaDrive)
+            else _PaperLaw(reference, scenario, arm, model_file)
+        )
+        self._cache: dict[object, object] = {}
+
+    @property
+    def channels(self) -> int:
+        """Columns of :meth:`values`: 6 (paper's drive) or 9 (two-inertia)."""
+        return self.law.channels
+
+    @property
+    def link_feedback_gain(self) -> float:
+        """γ of the link-side feedback the engines close around a two-inertia drive's motor."""
+        return self.law.link_feedback_gain
+
+    @property
+    def breakpoints_s(self) -> tuple[float, ...]:
+        """Times in (0, T] where the command is not smooth (the profile's phase changes) [s]."""
+        return self.reference.breakpoints_s
+
+    @property
+    def _geometry_only(self) -> bool:
+        return self.scenario.compensation == "none"
+
+    def values(self, t: Array) -> Array:
+        """Every channel at times ``t`` (any shape), ``t.shape + (channels,)``."""
+        return self.law.values(np.asarray(t, dtype=float))
+
+    def sample(self, t: Array) -> tuple[Array, Array]:
+        """θ_cmd [rad] and θ̇_cmd [rad/s] at times ``t`` [s], each ``t.shape + (3,)``.
+
+        For the paper drive's ``feedback`` it is the equivalent drive's command
+        (:func:`agrosim.control.compensation.effective_drive`); for a two-inertia drive's, the
+        feedforward plus γ q_r.
+        """
+        v = self.values(t)
+        return v[..., 0:3], v[..., 3:6]
+
+    def values_at_rest(self) -> Array:
+        """Every channel just before the motion starts (t = 0⁻, the arm at rest), (channels,)."""
+        return self.values(np.array([-1e-9]))[0]
 
     def at_rest(self) -> Array:
-        """θ_cmd just before the motion starts (t = 0⁻, the arm at rest) [rad]."""
-        return self.sample(np.array([-1e-9]))[0][0]
+        """θ_cmd just before the motion starts [rad]."""
+        return self.values_at_rest()[:3]
 
-    def segment_interpolant(self, lo: float, hi: float) -> PPoly:
-        """θ_cmd and θ̇_cmd over [lo, hi], one smooth piece of the motion, as one (6,) PPoly.
+    def jumps(self) -> Array:
+        """Every channel's jump at each breakpoint, (n_breakpoints, channels).
 
-        Cubic splines of each, on nodes :data:`INTERPOLATION_STEP_S` apart, the end nodes moved
-        1 ns inward so that a command that jumps at a breakpoint (a feedforward of the
-        trapezoid's acceleration steps) is taken from the inside of the piece.
+        Each side's limit is extrapolated linearly from two samples inside its piece
+        (2 v(b ± ε) − v(b ± 2ε), error O(ε²)), so that a channel's slope is not taken for a jump.
         """
-        n = max(4, int(np.ceil((hi - lo) / INTERPOLATION_STEP_S)) + 1)
-        nodes = np.linspace(lo, hi, n)
-        inner = nodes.copy()
-        inner[0], inner[-1] = lo + 1e-9, hi - 1e-9
-        q, qd = self.sample(inner)
-        spline = CubicSpline(nodes, np.concatenate([q, qd], axis=-1), axis=0)
-        return PPoly(spline.c, spline.x, extrapolate=True)
+        if "jumps" not in self._cache:
+            b, e = np.array(self.breakpoints_s), ONE_SIDED_S
+            right = 2 * self.values(b + e) - self.values(b + 2 * e)
+            left = 2 * self.values(b - e) - self.values(b - 2 * e)
+            self._cache["jumps"] = right - left
+        return self._cache["jumps"]  # type: ignore[return-value]
 
-    def half_steps(self, timestep_s: float, nstep: int) -> tuple[Array, Array]:
-        """θ_cmd and θ̇_cmd at t = j·dt/2 for j = 0 … 2·nstep, each (2 nstep + 1, 3), read-only.
+    @property
+    def continuous(self) -> bool:
+        """Whether no channel jumps anywhere (kinks are allowed)."""
+        d = self.jumps()
+        if d.size == 0:
+            return True
+        scale = np.maximum(1.0, np.abs(self.values(np.array(self.breakpoints_s))).max(axis=0))
+        return bool(np.all(np.abs(d) <= JUMP_TOLERANCE * scale))
 
-        Even rows are step boundaries, odd rows step midpoints: the RK4 stages of the batched
-        analytic engine and the held controls of MuJoCo both read from this one grid. Without
-        compensation the command depends only on the path, the IK branch and the geometry, so it
-        is cached on those: sweeps over drive stiffness, damping or payload build it once.
+    # --- adaptive engines --------------------------------------------------------------------
+
+    def interpolant(self, lo: float, hi: float) -> Callable[[float], Array]:
+        """The command on one smooth piece [lo, hi] as a fast callable f(t) → (channels,).
+
+        The piece is cut into cells of at most :data:`CHEBYSHEV_CELL_S`; on each the command is
+        interpolated at :data:`CHEBYSHEV_DEGREE` + 1 Chebyshev points of the first kind and kept
+        as a polynomial in the cell's local x ∈ [−1, 1], evaluated by Horner's rule. Inside a
+        piece the command is analytic, so the error is at rounding level (tests: < 1e-11 of each
+        channel's scale). Clamped outside [lo, hi].
         """
-        if self.scenario.compensation == "none":
-            return _reference_half_steps(
-                self.reference, self.arm.geometry(), float(timestep_s), int(nstep)
+        ncell = max(1, math.ceil((hi - lo) / CHEBYSHEV_CELL_S))
+        edges = np.linspace(lo, hi, ncell + 1)
+        mid, half = 0.5 * (edges[1:] + edges[:-1]), 0.5 * (edges[1:] - edges[:-1])
+        n = CHEBYSHEV_DEGREE + 1
+        x = np.cos(np.pi * (np.arange(n) + 0.5) / n)
+        samples = self.values(mid[:, None] + half[:, None] * x[None, :])  # (ncell, n, channels)
+        mono = _monomials(x, samples)
+        inner = edges[1:-1]
+
+        def f(t: float) -> Array:
+            i = int(np.searchsorted(inner, t, side="right"))
+            xx = min(max((t - mid[i]) / half[i], -1.0), 1.0)
+            c = mono[i]
+            v = c[0]
+            for row in c[1:]:
+                v = v * xx + row
+            return v
+
+        return f
+
+    # --- the batched RK4 engine --------------------------------------------------------------
+
+    def step_table(self, timestep_s: float, nstep: int) -> StepTable:
+        """The command on ``nstep`` steps of ``timestep_s`` with every breakpoint a node.
+
+        Each interval [t_i, t_i+1] carries the command's values at t_i⁺, at its middle and at
+        t_i+1⁻ — the stage values of one RK4 step, one-sided where the command jumps.
+        """
+        return self._tabulated("table", float(timestep_s), int(nstep), 0)  # type: ignore[return-value]
+
+    # --- MuJoCo ------------------------------------------------------------------------------
+
+    def held(self, timestep_s: float, nstep: int, how: str) -> Array:
+        """One value per step to hold over it, (nstep, channels), read-only.
+
+        ``midpoint``: the command at the step's middle (second order; a held start lags half a
+        step); ``start``: at its start; ``mean``: its exact mean over the step (6-point
+        Gauss–Legendre on each smooth part, split at the breakpoints), so that the impulse of a
+        command that jumps inside a step is right too.
+        """
+        return self._tabulated(how, float(timestep_s), int(nstep), 0)  # type: ignore[return-value]
+
+    def history(self, timestep_s: float, nstep: int, delay_steps: int) -> tuple[Array, Array]:
+        """Node values for a control history read ``delay_steps`` steps late, read-only.
+
+        Returns:
+            (controls (nstep, channels): the command at (n + d)·h for steps n = 0 … nstep − 1,
+            buffer (4, channels): at (j + d)·h for j = −4 … −1, the history at t = 0).
+        """
+        a = self._tabulated("history", float(timestep_s), int(nstep), int(delay_steps))
+        return a[4:], a[:4]  # type: ignore[index]
+
+    def _tabulated(self, kind: str, h: float, nstep: int, delay: int) -> object:
+        if self._geometry_only:
+            return _reference_tabulated(
+                self.reference, self.arm.geometry(), self.channels, kind, h, nstep, delay
             )
-        key = (float(timestep_s), int(nstep))
+        key = (kind, h, nstep, delay)
         if key not in self._cache:
-            self._cache[key] = _frozen(self.sample(0.5 * timestep_s * np.arange(2 * nstep + 1)))
+            self._cache[key] = _tabulate(self.values, self.breakpoints_s, kind, h, nstep, delay)
         return self._cache[key]
 
 
-def _frozen(qs: tuple[Array, Array]) -> tuple[Array, Array]:
-    for x in qs:
-        x.flags.writeable = False
-    return qs
+def _tabulate(
+    values: Callable[[Array], Array],
+    breakpoints: tuple[float, ...],
+    kind: str,
+    h: float,
+    nstep: int,
+    delay: int,
+) -> object:
+    if kind == "table":
+        return _build_table(values, breakpoints, h, nstep)
+    if kind == "start":
+        out = values(h * np.arange(nstep, dtype=float))
+    elif kind == "midpoint":
+        out = values(h * (np.arange(nstep, dtype=float) + 0.5))
+    elif kind == "mean":
+        out = _step_means(values, breakpoints, h, nstep)
+    else:
+        out = values(h * (np.arange(-4, nstep, dtype=float) + delay))
+    out.flags.writeable = False
+    return out
 
 
 @functools.lru_cache(maxsize=128)
-def _reference_half_steps(
-    reference: Reference, geometry: ArmParameters, timestep_s: float, nstep: int
-) -> tuple[Array, Array]:
-    _, q, qd, _ = reference.at(geometry, 0.5 * timestep_s * np.arange(2 * nstep + 1))
-    return _frozen((q, qd))
+def _reference_tabulated(
+    reference: Reference,
+    geometry: ArmParameters,
+    channels: int,
+    kind: str,
+    h: float,
+    nstep: int,
+    delay: int,
+) -> object:
+    def values(t: Array) -> Array:
+        _, q, qd, _ = reference.at(geometry, t)
+        extra = [np.zeros_like(q)] * ((channels - 6) // 3)
+        return np.concatenate([q, qd, *extra], axis=-1)
+
+    return _tabulate(values, reference.breakpoints_s, kind, h, nstep, delay)
+
+
+def _monomials(x: Array, samples: Array) -> Array:
+    """Cells' Chebyshev interpolants as monomial coefficients in x, highest power first."""
+    n = x.size
+    T = np.cos(np.outer(np.arange(n), np.arccos(x)))  # T_j(x_i)
+    cheb = (2.0 / n) * np.einsum("ji,cin->cjn", T, samples)
+    cheb[:, 0] /= 2
+    conv = np.zeros((n, n))
+    for j in range(n):
+        poly = chebyshev.cheb2poly(np.eye(n)[j])
+        conv[j, : poly.size] = poly
+    return np.einsum("jm,cjn->cmn", conv, cheb)[:, ::-1]
+
+
+def _build_table(
+    values: Callable[[Array], Array], breakpoints: tuple[float, ...], h: float, nstep: int
+) -> StepTable:
+    grid = h * np.arange(nstep + 1)
+    end = grid[-1]
+    inside = np.array([b for b in breakpoints if 0 < b < end and not _on_grid(b, h)])
+    times = np.sort(np.concatenate([grid, inside]))
+    is_bp = np.isin(times, inside)
+    node_vals = values(times)
+    mids = values(0.5 * (times[1:] + times[:-1]))
+    left, right = node_vals[:-1].copy(), node_vals[1:].copy()
+    # One-sided values at breakpoints (also at grid nodes that are breakpoints).
+    bp_all = np.array([b for b in breakpoints if 0 < b < end])
+    if bp_all.size:
+        at = np.flatnonzero(np.isin(np.round(times / h, 9), np.round(bp_all / h, 9)) | is_bp)
+        at = at[(at > 0) & (at < times.size - 1)]
+        left[at] = values(times[at] + ONE_SIDED_S)
+        right[at - 1] = values(times[at] - ONE_SIDED_S)
+    table = np.stack([left, mids, right], axis=1)
+    step = np.where(is_bp[1:], -1, np.round(times[1:] / h).astype(np.int64))
+    for a in (times, table, step):
+        a.flags.writeable = False
+    return StepTable(times, table, step)
+
+
+def _on_grid(b: float, h: float) -> bool:
+    return abs(b / h - round(b / h)) < 1e-9
+
+
+def _step_means(
+    values: Callable[[Array], Array], breakpoints: tuple[float, ...], h: float, nstep: int
+) -> Array:
+    """Exact means over each step: Gauss–Legendre on the parts between breakpoints."""
+    x, w = np.polynomial.legendre.leggauss(6)
+    starts = h * np.arange(nstep)
+    mean = (0.5 * w[None, :, None] * values(starts[:, None] + 0.5 * h * (1 + x))).sum(axis=1)
+    inside: dict[int, list[float]] = {}
+    for b in breakpoints:
+        n = math.floor(b / h)
+        if 0 <= n < nstep and b - n * h > 1e-12 * max(1.0, b):  # on a node nothing straddles
+            inside.setdefault(n, []).append(b)
+    for n, bs in inside.items():
+        edges = [n * h, *sorted(bs), (n + 1) * h]
+        acc = np.zeros(mean.shape[1])
+        for lo, hi in itertools.pairwise(edges):
+            t = 0.5 * (lo + hi) + 0.5 * (hi - lo) * x  # Gauss points: never on an edge
+            acc = acc + (0.5 * (hi - lo) * w[:, None] * values(t)).sum(axis=0)
+        mean[n] = acc / h
+    return mean
 
 
 def clear_cache() -> None:
     """Forget every cached reference command (benchmarks measure cold builds with it)."""
-    _reference_half_steps.cache_clear()
+    _reference_tabulated.cache_clear()
 
 
 def build_command(
-    scenario: Scenario, arm: ArmParameters, model_file: str, reference: Reference | None = None
+    scenario: Scenario,
+    arm: ArmParameters,
+    model_file: str,
+    drive: Drive,
+    reference: Reference | None = None,
 ) -> DriveCommand:
-    """The drive command of ``scenario`` (along ``reference``, default its own motion)."""
-    return DriveCommand(reference or scenario.motion, scenario, arm, model_file)
+    """The drive command of ``scenario`` for ``drive`` (along ``reference``, default its own)."""
+    return DriveCommand(reference or scenario.motion, scenario, arm, model_file, drive)

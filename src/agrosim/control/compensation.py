@@ -10,7 +10,8 @@ from a *controller model* — the nominal arm, possibly wrong (``controller_mass
   output: the link must receive τ = M θ̈_r + h + G = ``pinocchio.rnea``(θ_r, θ̇_r, θ̈_r). With the
   ``absolute`` damper τ = k(θ_c − θ_r) − c θ̇_r, so θ_c = θ_r + K⁻¹(τ + c θ̇_r). With the
   ``relative`` damper τ = k e + c ė for e = θ_c − θ_r, a stable first-order filter per joint,
-  integrated exactly for a piecewise-linear τ from e(0) = K⁻¹G(θ_r(0)), the arm at rest.
+  solved exactly for the piecewise-cubic τ below (:mod:`agrosim.control.filters`) from
+  e(0) = K⁻¹G(θ_r(0)), the arm at rest.
 * ``feedback``: ``feedforward`` plus link-side feedback, θ_c = θ_ff + γ(θ_r − θ), the drive's
   setpoint corrected by the measured link-angle error — what a practitioner adds because a
   feedforward is only as good as its model. Since the correction is linear in θ it is realised
@@ -32,8 +33,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
-from scipy.interpolate import CubicHermiteSpline, CubicSpline
+from scipy.interpolate import CubicSpline, PPoly
 
+from agrosim.control.filters import FirstOrderFilter
 from agrosim.model import ArmParameters
 from agrosim.model.pinocchio import load_pinocchio
 from agrosim.scenario import Scenario
@@ -49,8 +51,6 @@ trapezoid's acceleration, and so the torque, jumps). The interpolation error, O(
 largest next to the ramps' ends and measures 1.1e-8 / 2.4e-7 / 4.0e-6 N·m on variants I / II / III,
 at most 2.3e-8 of the largest torque (tests/test_compensation.py); through the drive's stiffness
 that is 1.6e-10 rad. A per-step loop over Pinocchio would cost seconds on long paths."""
-FILTER_STEP_S = 1.25e-4
-"""Grid of the relative-damper feedforward filter [s]; its result is interpolated (O(h⁴))."""
 
 
 @functools.lru_cache(maxsize=16)
@@ -117,59 +117,40 @@ class PiecewiseTorque:
                 val[sel], der[sel] = self._pieces[i](flat[sel]), self._pieces[i](flat[sel], 1)
         return val.reshape((*t.shape, 3)), der.reshape((*t.shape, 3))
 
+    @property
+    def before(self) -> Array:
+        """The torque at rest before the motion (3,) [N·m]."""
+        return np.asarray(self._before, dtype=float)
+
+    @property
+    def after(self) -> Array:
+        """The torque at rest after the motion (3,) [N·m]."""
+        return np.asarray(self._after, dtype=float)
+
+    def ppoly(self) -> PPoly:
+        """The pieces as one cubic PPoly over [0, T] (jumps between pieces kept)."""
+        x = np.concatenate([p.x[:-1] for p in self._pieces] + [self._pieces[-1].x[-1:]])
+        return PPoly.construct_fast(np.concatenate([p.c for p in self._pieces], axis=1), x)
+
 
 class RelativeFilter:
     """e = θ_c − θ_r solving c ė + k e = τ(t) for the relative damper, and ė, at any time.
 
-    Exact for τ linear between the nodes of a grid of :data:`FILTER_STEP_S` (a linear recurrence,
-    run by ``scipy.signal.lfilter``); e and ė between nodes by cubic Hermite interpolation. It
-    starts from e(0) = K⁻¹G(θ_r(0)), the static deflection of the arm at rest. The grid covers the
-    run up to ``end_s`` and is extended if a later time is asked for.
+    Exact for the piecewise-cubic τ of :class:`PiecewiseTorque`
+    (:class:`~agrosim.control.filters.FirstOrderFilter`): no time grid, and e stays continuous
+    where the trapezoid's acceleration steps make τ jump. It starts from e(0) = K⁻¹G(θ_r(0)),
+    the static deflection of the arm at rest, and after the motion relaxes to K⁻¹G(θ_r(T)).
     """
 
     def __init__(
-        self,
-        reference: Reference,
-        arm: ArmParameters,
-        model: pin.Model,
-        k: Array,
-        c: Array,
-        end_s: float,
+        self, reference: Reference, arm: ArmParameters, model: pin.Model, k: Array, c: Array
     ) -> None:
         self._tau = PiecewiseTorque(reference, arm, rnea_function(model))
-        q0 = reference.at(arm, np.zeros(1))[1][0]
-        self._e0 = pin.computeGeneralizedGravity(model, model.createData(), q0) / k
-        self._k, self._lam = k, k / c
-        self._build(end_s)
-
-    def _build(self, end_s: float) -> None:
-        from scipy.signal import lfilter
-
-        n = int(np.ceil(max(end_s, FILTER_STEP_S) / FILTER_STEP_S)) + 1
-        grid = FILTER_STEP_S * np.arange(n, dtype=np.float64)
-        u = self._tau(grid)[0] / self._k  # τ/k at the nodes
-        lam = self._lam
-        alpha = np.exp(-lam * FILTER_STEP_S)
-        slope = np.diff(u, axis=0) / FILTER_STEP_S
-        # e[i+1] = α e[i] + b[i], the exact step for u linear on [t_i, t_i+1].
-        b = u[1:] - slope / lam + (slope / lam - u[:-1]) * alpha
-        e = np.empty_like(u)
-        e[0] = self._e0
-        for j in range(3):
-            e[1:, j], _ = lfilter([1.0], [1.0, -alpha[j]], b[:, j], zi=[alpha[j] * self._e0[j]])
-        ed = lam * (u - e)  # ė = (τ − k e)/c at the nodes (right-limits, with τ as sampled)
-        self._end = float(grid[-1])
-        self._spline = CubicHermiteSpline(grid, e, ed, axis=0)
-        self._rate = self._spline.derivative()
+        self._filter = FirstOrderFilter(self._tau.ppoly(), k, c, self._tau.before, self._tau.after)
 
     def __call__(self, t: Array) -> tuple[Array, Array]:
-        """(e, ė) at times ``t`` (≥ 0), each ``t.shape + (3,)``."""
-        t = np.asarray(t, dtype=float)
-        if t.size and float(np.max(t)) > self._end:
-            self._build(2 * float(np.max(t)))
-        flat = t.reshape(-1)
-        shape = (*t.shape, 3)
-        return self._spline(flat).reshape(shape), self._rate(flat).reshape(shape)
+        """(e, ė) at times ``t``, each ``t.shape + (3,)``."""
+        return self._filter(np.asarray(t, dtype=float))
 
 
 def effective_drive(scenario: Scenario, arm: ArmParameters) -> tuple[Array, Array]:

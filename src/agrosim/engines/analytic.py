@@ -1,22 +1,23 @@
 """Analytic engine: the arm's equations of motion integrated by an adaptive solver, beside MuJoCo.
 
-State y = (θ, θ̇). The drives follow :func:`agrosim.physics.drives.drive_torque`; the command is
-the plan's, evaluated at the integrator's own times (no held controls), and the integration is
-split at the command's breakpoints, where the commanded acceleration jumps, so that the adaptive
-high-order method (DOP853) never steps across a discontinuity.
+State y = (θ, θ̇) with the paper's drive, (q, θ, q̇, θ̇) with a two-inertia drive
+(:mod:`agrosim.engines.adaptive_two_inertia`, which also locates the torque clip's switches). The
+paper's drives follow :func:`agrosim.physics.drives.drive_torque`; the command is the plan's,
+evaluated at the integrator's own times (no held controls), and the integration is split at the
+command's breakpoints, where the commanded acceleration jumps, so that the adaptive high-order
+method (DOP853) never steps across a discontinuity.
 """
 
 from __future__ import annotations
 
 import itertools
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
 import scipy
 from scipy.integrate import solve_ivp
-from scipy.interpolate import PPoly
 
 from agrosim import choices
 from agrosim.choices import Equations
@@ -42,9 +43,16 @@ class AnalyticEngine(EngineBase):
     """Relative tolerance of the integrator."""
     atol: float = choices.ANALYTIC_ATOL
     """Absolute tolerance of the integrator [rad], [rad/s]."""
+    method: str = "DOP853"
+    """``solve_ivp`` method of two-inertia runs (``LSODA`` or ``Radau`` for very stiff motor
+    loops, where DOP853's cost grows with the loop's bandwidth); the paper's drive uses DOP853."""
 
     def __post_init__(self) -> None:
         choices.EQUATIONS.check(self.equations)
+        if self.method not in ("DOP853", "LSODA", "Radau", "BDF"):
+            raise ScenarioError(
+                f"method {self.method!r} is unknown; use DOP853, LSODA, Radau or BDF"
+            )
 
     def describe(self) -> str:  # noqa: D102
         return f"DOP853, {self.equations} equations"
@@ -57,22 +65,32 @@ class AnalyticEngine(EngineBase):
         """Simulate one case; returns its time series."""
         plan = as_plan(case)
         s = plan.scenario
-        arm, k, c = plan.arm, plan.stiffness_nm_per_rad, plan.damping_nms_per_rad
         if self.equations == "printed" and s.payload_kg:
             raise ScenarioError(
                 "the printed equations (1)-(3) assume the paper's links; use the derived "
                 "equations with a payload"
             )
+        if plan.two_inertia is not None:
+            from agrosim.engines.adaptive_two_inertia import simulate_two_inertia
+
+            if self.equations == "printed":
+                raise ScenarioError(
+                    "a two-inertia drive runs on the derived equations; drop --equations printed"
+                )
+            return simulate_two_inertia(
+                self.name, plan, self.sample_period_s, self.rtol, self.atol, self.method
+            )
+        arm, k, c = plan.arm, plan.stiffness_nm_per_rad, plan.damping_nms_per_rad
         t_out = sample_times(plan.end_time_s, self.sample_period_s)
         p_cmd = plan.p_cmd(t_out)
         drive = plan.command
         q_cmd, _ = drive.sample(t_out)
-        command: PPoly | None = None  # the current piece's interpolant (set per segment below)
+        command: Callable[[float], np.ndarray] = drive.interpolant(0.0, 1e-3)  # set per piece
         equations = self.equations
 
         def rhs(t: float, y: np.ndarray) -> np.ndarray:
             q, qd = y[:3], y[3:]
-            qc, qdc = np.split(command(t), 2)  # type: ignore[misc]
+            qc, qdc = np.split(command(t), 2)
             tau = drive_torque(q, qd, qc, qdc, k, c, s.damper)
             M, h, G = terms(arm, q, qd, equations)
             return np.concatenate([qd, np.linalg.solve(M, tau - h - G)])
@@ -87,7 +105,7 @@ class AnalyticEngine(EngineBase):
                 continue
             sel = np.flatnonzero((t_out > lo) & (t_out < hi - 1e-12))
             t_eval = np.append(t_out[sel], hi)  # the segment's end carries the state on
-            command = drive.segment_interpolant(lo, hi)
+            command = drive.interpolant(lo, hi)
             sol = solve_ivp(
                 rhs, (lo, hi), y, method="DOP853", t_eval=t_eval, rtol=self.rtol, atol=self.atol
             )

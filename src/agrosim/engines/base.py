@@ -9,7 +9,7 @@ Both accept scenarios too, planned on the shipped model.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
@@ -21,6 +21,44 @@ from agrosim.scenario import Scenario
 Array = NDArray[np.float64]
 Case = Scenario | Plan
 """What an engine takes: a scenario (planned on the shipped model) or a plan."""
+
+
+@dataclass(frozen=True)
+class DriveSeries:
+    """What a two-inertia drive did during a run: its motors' time series and limits."""
+
+    theta: Array
+    """Motor angles, link side (n, 3) [rad]."""
+    theta_dot: Array
+    """Motor speeds, link side (n, 3) [rad/s]."""
+    tau_unclipped: Array
+    """Motor torque before the clip, u (n, 3) [N·m]."""
+    tau_m: Array
+    """Motor torque clip(u, ±τ_max) (n, 3) [N·m]."""
+    torque_limit_nm: Array
+    """τ_max (3,) [N·m]."""
+    speed_limit_rad_per_s: Array
+    """Motor speed limit (3,) [rad/s]."""
+    saturated_time_s: Array
+    """Time the clip is active within 0 ≤ t ≤ T (3,) [s]: exact from located switches
+    (adaptive and batched engines) or counted per step (MuJoCo)."""
+
+    def report(self, t: Array, duration_s: float) -> dict[str, Any]:
+        """The per-joint drive report over the motion 0 ≤ t ≤ T (lists of three).
+
+        Peaks are taken on the output samples; the saturated fraction is
+        ``saturated_time_s / T``. The speed limit is checked, not enforced by the model.
+        """
+        sel = t <= duration_s + 1e-12
+        speed = np.max(np.abs(self.theta_dot[sel]), axis=0)
+        return {
+            "peak_motor_torque_nm": np.max(np.abs(self.tau_m[sel]), axis=0).tolist(),
+            "saturated_fraction": (self.saturated_time_s / duration_s).tolist(),
+            "peak_motor_speed_radps": speed.tolist(),
+            "speed_limit_exceeded": (speed > self.speed_limit_rad_per_s).tolist(),
+            "torque_limit_nm": self.torque_limit_nm.tolist(),
+            "speed_limit_rad_per_s": self.speed_limit_rad_per_s.tolist(),
+        }
 
 
 @dataclass(frozen=True)
@@ -49,6 +87,12 @@ class SimulationResult:
     """Realised link angles (n, 3) [rad]."""
     settings: dict[str, Any] = field(default_factory=dict)
     """Engine settings (integrator, step, tolerances) and the plant's drive parameters."""
+    drive: DriveSeries | None = None
+    """A two-inertia drive's motors (``None`` for the paper's drive)."""
+
+    def drive_report(self) -> dict[str, Any] | None:
+        """The per-joint drive report over 0 ≤ t ≤ T (:meth:`DriveSeries.report`), or ``None``."""
+        return None if self.drive is None else self.drive.report(self.t, self.duration_s)
 
     @property
     def error(self) -> Array:
@@ -73,7 +117,7 @@ class SimulationResult:
         d = self.scenario.to_dict()
         d["stiffness_nm_per_rad"] = self.settings.get("stiffness_nm_per_rad")
         d["damping_nms_per_rad"] = self.settings.get("damping_nms_per_rad")
-        return {
+        out = {
             "engine": self.engine,
             "scenario": d,
             "settings": self.settings,
@@ -84,6 +128,10 @@ class SimulationResult:
             "final_error_m": self.error[-1].tolist(),
             "samples": int(self.t.size),
         }
+        report = self.drive_report()
+        if report is not None:
+            out["drive"] = report
+        return out
 
 
 @dataclass(frozen=True)
@@ -100,17 +148,55 @@ class BatchResult:
     """Δp at t = T + tail, (B, 3) [m]."""
     max_norm_error_motion_m: Array
     """max ‖Δp‖ (the distance from the commanded point) over 0 ≤ t ≤ T, (B,) [m]."""
+    peak_motor_torque_nm: Array | None = None
+    """Two-inertia drives: max |τ_m| over 0 ≤ t ≤ T per joint, (B, 3) [N·m] (NaN for a case
+    with the paper's drive); ``None`` when no case has one."""
+    saturated_fraction: Array | None = None
+    """Two-inertia drives: fraction of 0 ≤ t ≤ T with the clip active, (B, 3) [1]."""
+    peak_motor_speed_radps: Array | None = None
+    """Two-inertia drives: max |θ̇| over 0 ≤ t ≤ T per joint, (B, 3) [rad/s]."""
 
     @classmethod
     def from_results(cls, results: Sequence[SimulationResult]) -> BatchResult:
         """The maxima of full time series (for engines that integrate one case at a time)."""
+        reports = [r.drive_report() for r in results]
+        drive: dict[str, Array | None] = dict.fromkeys(DRIVE_KEYS)
+        if any(rep is not None for rep in reports):
+            for key in DRIVE_KEYS:
+                drive[key] = np.array(
+                    [np.full(3, np.nan) if rep is None else rep[key] for rep in reports]
+                )
         return cls(
             np.array([r.duration_s for r in results]),
             np.array([r.max_abs_error_m(r.duration_s) for r in results]),
             np.array([r.max_abs_error_m() for r in results]),
             np.array([r.error[-1] for r in results]),
             np.array([r.max_norm_error_m(r.duration_s) for r in results]),
+            **drive,
         )
+
+    @classmethod
+    def merge(cls, parts: Sequence[tuple[list[int], BatchResult]], n: int) -> BatchResult:
+        """One batch result in case order from the results of groups of cases (index lists)."""
+        if len(parts) == 1 and list(parts[0][0]) == list(range(n)):
+            return parts[0][1]
+        out: dict[str, Array | None] = {}
+        for f in fields(cls):
+            arrays = [(idx, getattr(r, f.name)) for idx, r in parts]
+            if all(a is None for _, a in arrays):
+                out[f.name] = None
+                continue
+            like = next(a for _, a in arrays if a is not None)
+            full = np.full((n, *like.shape[1:]), np.nan)
+            for idx, a in arrays:
+                if a is not None:
+                    full[idx] = a
+            out[f.name] = full
+        return cls(**out)  # type: ignore[arg-type]
+
+
+DRIVE_KEYS = ("peak_motor_torque_nm", "saturated_fraction", "peak_motor_speed_radps")
+"""The drive report's per-joint figures that a batch keeps (and ``summary.json``'s ``drive``)."""
 
 
 @runtime_checkable

@@ -127,14 +127,35 @@ def _accel(p, q, w, qc, wc, printed, out):
     out[2] = (m22 * f3 - m23 * f2) / det
 
 
+@numba.njit(cache=True, inline="always")
+def record_errors(p, b, k, q1, q2, q3, p_cmd, t_motion, motion, total, norm):
+    """P's error at sample k of case b: updates the maxima, returns (Δx, Δy, Δz), finite or not."""
+    rho = p[L2] * math.cos(q2) + p[L3] * math.cos(q2 + q3)
+    e0 = math.cos(q1) * rho - p_cmd[b, k, 0]
+    e1 = math.sin(q1) * rho - p_cmd[b, k, 1]
+    e2 = p[L3] * math.sin(q2 + q3) + p[L2] * math.sin(q2) + p[LAM] - p_cmd[b, k, 2]
+    if not (math.isfinite(e0) and math.isfinite(e1) and math.isfinite(e2)):
+        return e0, e1, e2
+    e = (abs(e0), abs(e1), abs(e2))
+    if t_motion:
+        norm[b] = max(norm[b], math.sqrt(e0 * e0 + e1 * e1 + e2 * e2))
+    for i in range(3):
+        if t_motion and e[i] > motion[b, i]:
+            motion[b, i] = e[i]
+        if e[i] > total[b, i]:
+            total[b, i] = e[i]
+    return e0, e1, e2
+
+
 @numba.njit(cache=True, parallel=True)
 def integrate(
     params,
     q0,
-    q_cmd,
-    qd_cmd,
+    times,
+    table,
+    node_step,
     p_cmd,
-    dt,
+    sample_period,
     stride,
     printed,
     motion,
@@ -147,14 +168,19 @@ def integrate(
 ):
     """RK4 over every case (in parallel); fills the error maxima and the divergence times.
 
+    Each case steps interval by interval through its node times, the profile's breakpoints among
+    them, with the command's stage values from its step table: no step straddles a point where
+    the command jumps or kinks.
+
     Args:
         params: (B, N_PARAMS) case parameters.
         q0: (B, 3) initial link angles [rad] (at rest).
-        q_cmd: (B, 2 nstep + 1, 3) commanded angles at every half step [rad].
-        qd_cmd: (B, 2 nstep + 1, 3) commanded rates at every half step [rad/s].
+        times: (B, N + 1) node times [s]; padding intervals have length 0.
+        table: (B, N, 3, 6) each interval's command (θ_cmd, θ̇_cmd) at its start⁺, middle, end⁻.
+        node_step: (B, N) the uniform step index an interval ends on, or −1.
         p_cmd: (B, nsample, 3) commanded P at the samples [m].
-        dt: Step [s].
-        stride: Steps per sample.
+        sample_period: Sample spacing [s].
+        stride: Uniform steps per sample.
         printed: Use eqs (1)–(3) as printed instead of the derived equations.
         motion: (B, 3) output, max |Δp| per axis over the motion [m].
         total: (B, 3) output, max |Δp| per axis over motion and tail [m].
@@ -166,6 +192,7 @@ def integrate(
     """
     nb = params.shape[0]
     nsample = p_cmd.shape[1]
+    nint = times.shape[1] - 1
     for b in numba.prange(nb):
         p = params[b]
         q = q0[b].copy()
@@ -173,48 +200,42 @@ def integrate(
         a1, a2, a3, a4 = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
         qs = np.empty(3)
         w2, w3, w4 = np.empty(3), np.empty(3), np.empty(3)
-        last = min(nsample - 1, math.floor(p[T_END] / (dt * stride) + 1e-9))
+        last = min(nsample - 1, math.floor(p[T_END] / sample_period + 1e-9))
         diverged[b] = -1.0
-        for n in range(last * stride + 1):
-            if n % stride == 0:
-                k = n // stride
-                t = k * dt * stride
-                rho = p[L2] * math.cos(q[1]) + p[L3] * math.cos(q[1] + q[2])
-                e0 = math.cos(q[0]) * rho - p_cmd[b, k, 0]
-                e1 = math.sin(q[0]) * rho - p_cmd[b, k, 1]
-                e2 = (
-                    p[L3] * math.sin(q[1] + q[2]) + p[L2] * math.sin(q[1]) + p[LAM] - p_cmd[b, k, 2]
+        k = 0
+        for n in range(nint + 1):
+            if k >= 0:  # at a sample: record it
+                t = k * sample_period
+                e0, e1, e2 = record_errors(
+                    p, b, k, q[0], q[1], q[2], p_cmd, t <= p[T_MOTION] + 1e-12, motion, total, norm
                 )
                 if not (math.isfinite(e0) and math.isfinite(e1) and math.isfinite(e2)):
                     diverged[b] = t
                     break
                 if record:
                     q_samples[b, k, 0], q_samples[b, k, 1], q_samples[b, k, 2] = q[0], q[1], q[2]
-                e = (abs(e0), abs(e1), abs(e2))
-                if t <= p[T_MOTION] + 1e-12:
-                    norm[b] = max(norm[b], math.sqrt(e0 * e0 + e1 * e1 + e2 * e2))
-                for i in range(3):
-                    if t <= p[T_MOTION] + 1e-12 and e[i] > motion[b, i]:
-                        motion[b, i] = e[i]
-                    if e[i] > total[b, i]:
-                        total[b, i] = e[i]
                 if k == last:
                     final[b, 0], final[b, 1], final[b, 2] = e0, e1, e2
                     break
-            j = 2 * n
-            _accel(p, q, w, q_cmd[b, j], qd_cmd[b, j], printed, a1)
+            if n == nint:
+                break
+            dt = times[b, n + 1] - times[b, n]
+            c = table[b, n]
+            _accel(p, q, w, c[0, 0:3], c[0, 3:6], printed, a1)
             for i in range(3):
                 qs[i] = q[i] + 0.5 * dt * w[i]
                 w2[i] = w[i] + 0.5 * dt * a1[i]
-            _accel(p, qs, w2, q_cmd[b, j + 1], qd_cmd[b, j + 1], printed, a2)
+            _accel(p, qs, w2, c[1, 0:3], c[1, 3:6], printed, a2)
             for i in range(3):
                 qs[i] = q[i] + 0.5 * dt * w2[i]
                 w3[i] = w[i] + 0.5 * dt * a2[i]
-            _accel(p, qs, w3, q_cmd[b, j + 1], qd_cmd[b, j + 1], printed, a3)
+            _accel(p, qs, w3, c[1, 0:3], c[1, 3:6], printed, a3)
             for i in range(3):
                 qs[i] = q[i] + dt * w3[i]
                 w4[i] = w[i] + dt * a3[i]
-            _accel(p, qs, w4, q_cmd[b, j + 2], qd_cmd[b, j + 2], printed, a4)
+            _accel(p, qs, w4, c[2, 0:3], c[2, 3:6], printed, a4)
             for i in range(3):
                 q[i] += dt / 6.0 * (w[i] + 2.0 * w2[i] + 2.0 * w3[i] + w4[i])
                 w[i] += dt / 6.0 * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i])
+            s = node_step[b, n]
+            k = s // stride if s >= 0 and s % stride == 0 else -1

@@ -1,10 +1,26 @@
 """MuJoCo engine: the arm's MJCF model stepped with its actuators fed the planned command.
 
-The drive actuators receive θ_cmd (position actuators) and θ̇_cmd (velocity actuators, for the
-``relative`` damper reading). MuJoCo holds a control constant over a step, so each step's control
-is the command at the middle of the step: this makes the step's impulse second-order accurate in
-the step (a command taken at the start of the step lags by half a step, which costs ~1 mm of
-error at variant III's speeds).
+The paper's drive actuators receive θ_cmd (position actuators) and θ̇_cmd (velocity actuators,
+for the ``relative`` damper reading); a two-inertia drive is the same file edited into rotors,
+tendons and clamped motors (:mod:`agrosim.engines.mujoco_two_inertia`), whose position actuators
+receive the setpoint that realises the PD loop and its feedforward.
+
+How the controls follow the command between steps (``control_timing``):
+
+* ``midpoint``: MuJoCo holds a control over a step, and the command at the step's middle makes
+  the step's impulse second-order accurate (a command held from the step's start lags half a
+  step, ~1 mm at variant III's speeds: ``start``). The paper drive's choice for continuous
+  commands.
+* ``mean``: the command's exact mean over the step, so that a command that *jumps* inside a step
+  (a feedforward of the trapezoid's acceleration steps, of the S-curve's jerk steps) still gives
+  the step its exact impulse: the held midpoint misses the part of the step after the jump, an
+  error first order in the step (3.1 µm on variant III's feedforward), the mean leaves second order
+  (0.1 µm). Either drive's choice when the command jumps.
+* ``cubic``: MuJoCo 4's control history (``nsample``, ``interp = cubic``, ``delay``) read at every
+  RK4 stage's own time, a Catmull–Rom cubic through the command's node values: third order. The
+  two-inertia drive's choice for continuous commands, whose stiff motor loop amplifies a held
+  control's O(h²) error (28 µm at 0.25 ms on variant III; 0.028 µm with the history).
+* ``auto`` (default): the choice named above for the plan's drive and command.
 
 One case or many, every step runs in one multithreaded ``mujoco.rollout`` call with
 precomputed controls (cases that differ in drives or payload are separate ``MjModel`` copies
@@ -14,10 +30,12 @@ edited in place, same size signature); P is read from the ``framepos`` sensor of
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, ClassVar
 
 import mujoco
@@ -26,12 +44,18 @@ from mujoco import rollout
 
 from agrosim import choices
 from agrosim.choices import ControlTiming, Integrator
-from agrosim.engines.base import BatchResult, Case, EngineBase, SimulationResult
+from agrosim.engines import mujoco_two_inertia as mj2
+from agrosim.engines.base import BatchResult, Case, DriveSeries, EngineBase, SimulationResult
 from agrosim.engines.sampling import sample_times, steps_per_sample
-from agrosim.errors import SimulationError
+from agrosim.errors import ScenarioError, SimulationError
 from agrosim.model import ArmParameters, compiled
+from agrosim.model.files import resolve
 from agrosim.physics.drives import configure_mujoco
+from agrosim.physics.two_inertia import unclipped_motor_torque
 from agrosim.plan import Plan, as_plan
+
+FORCE_AT_LIMIT = 1e-12
+"""A motor force within this fraction of τ_max is clipped (MuJoCo's clamp returns τ_max)."""
 
 
 def default_threads() -> int:
@@ -80,23 +104,53 @@ class MujocoEngine(EngineBase):
             self._pool.close()
             self._pool = None
 
+    def control_scheme(self, plan: Plan) -> str:
+        """The control timing this engine uses for ``plan`` (``auto`` resolved; module doc)."""
+        if self.control_timing != "auto":
+            return self.control_timing
+        if not plan.command.continuous:
+            return "mean"
+        return "midpoint" if plan.two_inertia is None else "cubic"
+
     def simulate(self, case: Case) -> SimulationResult:
         """Simulate one case; returns its time series."""
         plan = as_plan(case)
         run = self._run([plan], single=True)
         stride = run.stride
-        q = np.vstack([plan.q0, run.state[0, stride - 1 : run.nstep - 1 : stride, 1:4]])
-        p = run.sensordata[0, ::stride, :3]
         t_out = run.t_samples
-        q_cmd, _ = plan.command.sample(t_out)
+        q_adr = run.link_qpos
+        states = np.vstack([run.state0[0:1], run.state[0, stride - 1 : run.nstep - 1 : stride]])
+        q = states[:, 1 + q_adr]
+        p = run.sensordata[0, ::stride, :3]
+        values = plan.command.values(t_out)
         settings = {
             "integrator": self.integrator,
             "timestep_s": self.timestep_s,
             "sample_period_s": self.sample_period_s,
-            "control_timing": self.control_timing,
+            "control_timing": run.schemes[0],
             **plan.drive_settings(),
             "mujoco_version": mujoco.__version__,
         }
+        series = None
+        drive = plan.two_inertia
+        if drive is not None:
+            nq = run.nq
+            theta = states[:, 1 + run.motor_qpos]
+            y = np.concatenate(
+                [q, theta, states[:, 1 + nq + run.link_dof], states[:, 1 + nq + run.motor_dof]],
+                axis=-1,
+            )
+            u = unclipped_motor_torque(drive, y, values)
+            tau_m = run.sensordata[0, ::stride, 3:6]
+            series = DriveSeries(
+                theta,
+                y[:, 9:12],
+                u,
+                tau_m,
+                drive.tau_max,
+                drive.speed_max,
+                _saturated_time(run, 0, plan),
+            )
         return SimulationResult(
             self.name,
             plan.scenario,
@@ -104,14 +158,22 @@ class MujocoEngine(EngineBase):
             t_out,
             plan.p_cmd(t_out),
             p,
-            q_cmd,
+            values[:, 0:3],
             q,
             settings,
+            series,
         )
 
     def simulate_batch(self, cases: Sequence[Case]) -> BatchResult:
-        """Simulate every case in one ``rollout`` call; returns the error maxima."""
+        """Simulate every case (one ``rollout`` call per drive model); returns the maxima."""
         plans = [as_plan(c) for c in cases]
+        groups: dict[bool, list[int]] = {}
+        for i, p in enumerate(plans):
+            groups.setdefault(p.two_inertia is not None, []).append(i)
+        parts = [(idx, self._batch([plans[i] for i in idx])) for idx in groups.values()]
+        return BatchResult.merge(parts, len(plans))
+
+    def _batch(self, plans: list[Plan]) -> BatchResult:
         run = self._run(plans, single=False)
         B = len(plans)
         ends = np.array([p.end_time_s for p in plans])
@@ -127,7 +189,19 @@ class MujocoEngine(EngineBase):
         last = np.floor(ends / self.sample_period_s + 1e-9).astype(int)
         final = e[np.arange(B), last]
         norm = np.where(in_motion, np.linalg.norm(e, axis=-1), 0.0).max(axis=1)
-        return BatchResult(T, motion, total, final, norm)
+        if plans[0].two_inertia is None:
+            return BatchResult(T, motion, total, final, norm)
+        force = np.abs(run.sensordata[:, :: run.stride, 3:6])
+        peak_torque = np.where(in_motion[..., None], force, 0.0).max(axis=1)
+        nq = run.nq
+        states = np.concatenate(
+            [run.state0[:, None], run.state[:, run.stride - 1 : run.nstep - 1 : run.stride]],
+            axis=1,
+        )
+        speed = np.abs(states[:, :, 1 + nq + run.motor_dof])
+        peak_speed = np.where(in_motion[..., None], speed, 0.0).max(axis=1)
+        sat = np.array([_saturated_time(run, i, p) for i, p in enumerate(plans)]) / T[:, None]
+        return BatchResult(T, motion, total, final, norm, peak_torque, sat, peak_speed)
 
     def _run(self, plans: list[Plan], single: bool) -> _Run:
         dt = self.timestep_s
@@ -140,23 +214,29 @@ class MujocoEngine(EngineBase):
         nstep = (nsample - 1) * stride + 1
         B = len(plans)
         models = []
-        controls = np.empty((B, nstep, 6))
+        controls: np.ndarray | None = None
         states0: np.ndarray | None = None
         scratch = None
+        schemes = []
         for i, plan in enumerate(plans):
-            m = prepare_model(plan, dt, self.integrator)
+            scheme = self.control_scheme(plan)
+            schemes.append(scheme)
+            m = prepare_model(plan, dt, self.integrator, cubic=scheme == "cubic")
             scratch = scratch if scratch is not None else mujoco.MjData(m)
             # Controls up to the case's own last sample, then held (masked out of the maxima).
             own = min(nsample - 1, math.floor(plan.end_time_s / self.sample_period_s + 1e-9))
             own = own * stride + 1
-            controls[i, :own] = step_controls(plan, dt, own, self.control_timing)
-            controls[i, own:] = controls[i, own - 1]
-            x0 = initial_state(m, plan.q0, controls[i, 0], scratch)
+            ctrl, history = case_controls(plan, dt, own, scheme)
+            if controls is None:
+                controls = np.empty((B, nstep, ctrl.shape[1]))
+            controls[i, :own] = ctrl
+            controls[i, own:] = ctrl[-1]
+            x0 = case_state(m, plan, ctrl[0], history, scratch)
             if states0 is None:
                 states0 = np.empty((B, x0.size))
             states0[i] = x0
             models.append(m)
-        assert states0 is not None  # at least one case
+        assert states0 is not None and controls is not None  # at least one case
         threads = 1 if single else self.threads
         datas = [mujoco.MjData(models[0]) for _ in range(threads)]
         state = np.empty((B, nstep, states0.shape[1]))
@@ -182,7 +262,37 @@ class MujocoEngine(EngineBase):
         finally:
             mujoco.set_mju_user_warning(previous)
         _check(datas, state, dt, plans, single)
-        return _Run(state, sensordata, t_samples, stride, nstep)
+        m0 = models[0]
+        if plans[0].two_inertia is None:
+            link_q, link_v = np.arange(3), np.arange(3)
+            motor_q = motor_v = np.zeros(0, dtype=np.int64)
+        else:
+            qadr, vadr = mj2.addresses(m0)
+            link_q, motor_q, link_v, motor_v = qadr[:3], qadr[3:], vadr[:3], vadr[3:]
+        return _Run(
+            state,
+            sensordata,
+            t_samples,
+            stride,
+            nstep,
+            states0,
+            tuple(schemes),
+            int(m0.nq),
+            link_q,
+            motor_q,
+            link_v,
+            motor_v,
+            dt,
+        )
+
+
+def _saturated_time(run: _Run, case: int, plan: Plan) -> np.ndarray:
+    """Clipped time per joint within 0 ≤ t ≤ T, counted per step from MuJoCo's motor forces."""
+    drive = plan.two_inertia
+    assert drive is not None
+    n = min(run.nstep, math.floor(plan.duration_s / run.dt + 1e-9))
+    force = np.abs(run.sensordata[case, :n, 3:6])
+    return (force >= drive.tau_max * (1 - FORCE_AT_LIMIT)).sum(axis=0) * run.dt
 
 
 @dataclass(frozen=True)
@@ -192,6 +302,14 @@ class _Run:
     t_samples: np.ndarray
     stride: int
     nstep: int
+    state0: np.ndarray
+    schemes: tuple[str, ...]
+    nq: int
+    link_qpos: np.ndarray
+    motor_qpos: np.ndarray
+    link_dof: np.ndarray
+    motor_dof: np.ndarray
+    dt: float
 
 
 def prepare_model(
@@ -199,20 +317,95 @@ def prepare_model(
     timestep_s: float = choices.MUJOCO_TIMESTEP_S,
     integrator: Integrator = choices.DEFAULT_INTEGRATOR,
     base: mujoco.MjModel | None = None,
+    cubic: bool = False,
 ) -> mujoco.MjModel:
     """A copy of the plan's compiled model with its drives, payload, integrator and step set.
 
     The file is compiled once and copied for each case (compiling costs milliseconds, copying
     microseconds), so sweeps over thousands of models stay cheap. ``base`` is another model that
-    contains the arm (a scene), to edit instead.
+    contains the arm (a scene), to edit instead (the paper's drive only). ``cubic``: the drives'
+    actuators read their controls from MuJoCo's control history (module doc).
     """
-    m = copy.copy(base if base is not None else compiled(plan.model_file))
+    drive = plan.two_inertia
+    if drive is not None:
+        if base is not None:
+            raise ScenarioError("a scene model shows the paper's drive; drop --drive to view it")
+        m = mj2.prepare(plan.model_file, drive, timestep_s, cubic)
+    else:
+        source = base if base is not None else _paper_model(plan.model_file, cubic)
+        m = copy.copy(source)
+        m.opt.timestep = timestep_s
+        configure_mujoco(
+            m, plan.stiffness_nm_per_rad, plan.damping_nms_per_rad, plan.scenario.damper
+        )
+        if cubic:
+            m.actuator_delay[:] = mj2.HISTORY_DELAY_STEPS * timestep_s
     if plan.scenario.payload_kg:
         apply_payload(m, plan.nominal, plan.scenario.payload_kg)
-    configure_mujoco(m, plan.stiffness_nm_per_rad, plan.damping_nms_per_rad, plan.scenario.damper)
     m.opt.timestep = timestep_s
     m.opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
     return m
+
+
+def _paper_model(model_file: Path, cubic: bool) -> mujoco.MjModel:
+    """The file's compiled model; with a control history on every drive actuator if ``cubic``."""
+    if not cubic:
+        return compiled(model_file)
+    p = resolve(model_file)
+    st = p.stat()
+    return _paper_history_model(str(p.resolve()), (st.st_mtime_ns, st.st_size))
+
+
+@functools.lru_cache(maxsize=8)
+def _paper_history_model(path: str, stamp: tuple[int, int]) -> mujoco.MjModel:
+    spec = mujoco.MjSpec.from_file(path)
+    for a in spec.actuators:
+        a.nsample = mj2.HISTORY_SAMPLES
+        a.interp = 2  # cubic (Catmull–Rom)
+    return spec.compile()
+
+
+def case_controls(
+    plan: Plan, timestep_s: float, nstep: int, scheme: str
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """One case's controls (nstep, nu) for ``scheme``, and its history at t = 0 (or ``None``).
+
+    The paper's drive: (θ_cmd, θ̇_cmd) for its six actuators; a two-inertia drive: the three
+    motors' setpoints (:func:`~agrosim.engines.mujoco_two_inertia.setpoint`).
+
+    Raises:
+        ScenarioError: link-side feedback around a two-inertia drive's motor loop, which MuJoCo's
+            actuators cannot realise (their force depends on their own transmission only).
+    """
+    drive = plan.two_inertia
+    if drive is not None and plan.command.link_feedback_gain:
+        raise ScenarioError(
+            "MuJoCo cannot realise link-side feedback around a two-inertia drive's motor loop "
+            "(an actuator's force acts along its own transmission, and this one depends on the "
+            "link angle): run --compensation feedback with --engine analytic or analytic-rk4"
+        )
+    history = None
+    if scheme == "cubic":
+        values, history = plan.command.history(timestep_s, nstep, mj2.HISTORY_DELAY_STEPS)
+    else:
+        values = plan.command.held(timestep_s, nstep, scheme)
+    if drive is None:
+        return values, history
+    return mj2.setpoint(drive, values), None if history is None else mj2.setpoint(drive, history)
+
+
+def case_state(
+    m: mujoco.MjModel,
+    plan: Plan,
+    ctrl0: np.ndarray,
+    history: np.ndarray | None,
+    d: mujoco.MjData | None = None,
+) -> np.ndarray:
+    """MuJoCo's full physics state of ``plan`` at rest at t = 0 (either drive)."""
+    if plan.motor0 is not None:
+        return mj2.initial_state(m, plan.q0, plan.motor0, ctrl0, history, d)
+    x0 = initial_state(m, plan.q0, ctrl0, d, history)
+    return x0
 
 
 def apply_payload(m: mujoco.MjModel, arm: ArmParameters, mass_kg: float) -> None:
@@ -230,16 +423,25 @@ def apply_payload(m: mujoco.MjModel, arm: ArmParameters, mass_kg: float) -> None
 
 
 def initial_state(
-    m: mujoco.MjModel, q0: np.ndarray, ctrl0: np.ndarray, d: mujoco.MjData | None = None
+    m: mujoco.MjModel,
+    q0: np.ndarray,
+    ctrl0: np.ndarray,
+    d: mujoco.MjData | None = None,
+    history: np.ndarray | None = None,
 ) -> np.ndarray:
     """MuJoCo's full physics state at rest at t = 0 with link angles ``q0`` [rad].
 
-    ``d`` is scratch data of a model with ``m``'s sizes, to reuse across calls.
+    ``d`` is scratch data of a model with ``m``'s sizes, to reuse across calls; ``history``
+    (4, nu) the actuators' control history at t = −4h … −h (cubic controls).
     """
     d = d if d is not None else mujoco.MjData(m)
     d.qpos[:] = q0
     d.qvel[:] = 0
     d.ctrl[:] = ctrl0
+    if history is not None:
+        times = m.opt.timestep * np.arange(-mj2.HISTORY_SAMPLES, 0, dtype=float)
+        for a in range(m.nu):
+            mujoco.mj_initCtrlHistory(m, d, a, times, np.ascontiguousarray(history[:, a]))
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     state0 = np.empty(mujoco.mj_stateSize(m, spec))
     mujoco.mj_getState(m, d, state0, spec)
@@ -249,12 +451,8 @@ def initial_state(
 def step_controls(
     plan: Plan, timestep_s: float, nstep: int, control_timing: ControlTiming = "midpoint"
 ) -> np.ndarray:
-    """Controls (nstep, 6) for the six drive actuators: θ_cmd and θ̇_cmd held over each step."""
-    if control_timing == "midpoint":
-        q, qd = plan.command.half_steps(timestep_s, nstep)
-        return np.concatenate([q[1::2], qd[1::2]], axis=-1)
-    q, qd = plan.command.sample(timestep_s * np.arange(nstep))
-    return np.concatenate([q, qd], axis=-1)
+    """Held controls (nstep, 6) of the paper's six drive actuators: θ_cmd and θ̇_cmd."""
+    return plan.command.held(timestep_s, nstep, control_timing)
 
 
 def static_equilibrium_mujoco(

@@ -1,10 +1,13 @@
 """Batched analytic engine: the verified equations of motion, fixed-step RK4, many cases at once.
 
-Every case is integrated by classic RK4 in the compiled kernel (:mod:`agrosim.engines.kernel`),
-cases in parallel over the cores: the drive command is exact at every stage time (the plan's
-command at each step's start, middle and end), so the scheme is fourth-order. Cases may differ
-in path, speed, stiffness, damping and its reading, and payload; each case stops counting at its
-own end time T + tail. A batch keeps only the error maxima, never every time series, so memory
+Every case is integrated by classic RK4 in a compiled kernel — :mod:`agrosim.engines.kernel` for
+the paper's drive, :mod:`agrosim.engines.kernel_two_inertia` (switch-aware) for two-inertia
+drives — cases in parallel over the cores. The step grid is the uniform one with the profile's
+breakpoints inserted as nodes (:meth:`~agrosim.control.command.DriveCommand.step_table`), and the
+command is exact and one-sided at every stage, so no step straddles a point where the command
+jumps or kinks: the scheme keeps its fourth order there, as it does at the torque clip's located
+switches. Cases may differ in path, speed, drive values and payload; each case stops counting at
+its own end time T + tail. A batch keeps only the maxima, never every time series, so memory
 grows with the batch size, not with the number of batches; a single case keeps its time series.
 """
 
@@ -20,12 +23,13 @@ from numpy.typing import NDArray
 
 from agrosim import choices
 from agrosim.choices import Equations
-from agrosim.engines import kernel
-from agrosim.engines.base import BatchResult, Case, EngineBase, SimulationResult
+from agrosim.engines import kernel, kernel_two_inertia
+from agrosim.engines.base import BatchResult, Case, DriveSeries, EngineBase, SimulationResult
 from agrosim.engines.sampling import sample_times, steps_per_sample
 from agrosim.errors import ScenarioError, SimulationError
 from agrosim.model import ArmParameters
 from agrosim.physics.kinematics import forward
+from agrosim.physics.two_inertia import TwoInertiaDrive, motor_torque
 from agrosim.plan import Plan, as_plan
 
 Array = NDArray[np.float64]
@@ -57,8 +61,7 @@ class Rk4Engine(EngineBase):
         plan = as_plan(case)
         run = self._run([plan], record=True)
         t = run.t_samples
-        q = run.q_samples[0]
-        q_cmd, _ = plan.command.sample(t)
+        values = plan.command.values(t)
         settings = {
             "method": "RK4",
             "timestep_s": self.timestep_s,
@@ -66,6 +69,22 @@ class Rk4Engine(EngineBase):
             "sample_period_s": self.sample_period_s,
             **plan.drive_settings(),
         }
+        y = run.samples[0]
+        q = y[:, 0:3]
+        series = None
+        drive = plan.two_inertia
+        if drive is not None:
+            settings["switches"] = int(run.switches[0])
+            u = run.u_samples[0]
+            series = DriveSeries(
+                y[:, 3:6],
+                y[:, 9:12],
+                u,
+                motor_torque(drive, u),
+                drive.tau_max,
+                drive.speed_max,
+                run.saturated[0],
+            )
         return SimulationResult(
             self.name,
             plan.scenario,
@@ -73,82 +92,115 @@ class Rk4Engine(EngineBase):
             t,
             plan.p_cmd(t),
             forward(plan.arm, q),
-            q_cmd,
+            values[:, 0:3],
             q,
             settings,
+            series,
         )
 
     def simulate_batch(self, cases: Sequence[Case]) -> BatchResult:
-        """Simulate every case at once; returns the error maxima."""
+        """Simulate every case at once (one kernel call per drive model); returns the maxima."""
         plans = [as_plan(c) for c in cases]
-        run = self._run(plans, record=False)
-        return BatchResult(
-            np.array([p.duration_s for p in plans]),
-            run.motion,
-            run.total,
-            run.final,
-            run.norm,
-        )
+        groups: dict[bool, list[int]] = {}
+        for i, p in enumerate(plans):
+            groups.setdefault(p.two_inertia is not None, []).append(i)
+        parts = []
+        for idx in groups.values():
+            group = [plans[i] for i in idx]
+            run = self._run(group, record=False)
+            T = np.array([p.duration_s for p in group])
+            drive = (
+                (run.peak_torque, run.saturated / T[:, None], run.peak_speed)
+                if group[0].two_inertia is not None
+                else (None, None, None)
+            )
+            parts.append((idx, BatchResult(T, run.motion, run.total, run.final, run.norm, *drive)))
+        return BatchResult.merge(parts, len(plans))
 
     def _run(self, plans: list[Plan], record: bool) -> _Run:
         B = len(plans)
-        if self.equations == "printed" and any(p.scenario.payload_kg for p in plans):
+        two = plans[0].two_inertia is not None
+        if self.equations == "printed" and (two or any(p.scenario.payload_kg for p in plans)):
             raise ScenarioError(
-                "the printed equations (1)-(3) assume the paper's links; use the derived "
-                "equations with a payload"
+                "the printed equations (1)-(3) assume the paper's links and drive; use the "
+                "derived equations with a payload or a two-inertia drive"
             )
         dt = self.timestep_s
         stride = steps_per_sample(self.sample_period_s, dt)
         ends = np.array([p.end_time_s for p in plans])
         t_samples = sample_times(float(ends.max()), self.sample_period_s)
-        nstep = (t_samples.size - 1) * stride
-        nhalf = 2 * nstep + 1  # RK4 stage times: every half step
-        params = np.empty((B, kernel.N_PARAMS))
-        q0 = np.empty((B, 3))
-        q_cmd = np.empty((B, nhalf, 3))
-        qd_cmd = np.empty_like(q_cmd)
-        p_cmd = np.empty((B, t_samples.size, 3))
-        for i, plan in enumerate(plans):
-            # Each case's command up to its own end only (the kernel stops there), then held:
-            # in a batch of mixed durations the short cases do not pay for the longest one.
+        channels = plans[0].command.channels
+        tables = []
+        for plan in plans:
+            # Each case's command up to its own end only (the kernel stops there): in a batch of
+            # mixed durations the short cases do not pay for the longest one.
             own = min(t_samples.size - 1, math.floor(plan.end_time_s / self.sample_period_s + 1e-9))
-            q, qd = plan.command.half_steps(dt, own * stride)
-            q_cmd[i, : q.shape[0]], q_cmd[i, q.shape[0] :] = q, q[-1]
-            qd_cmd[i, : qd.shape[0]], qd_cmd[i, qd.shape[0] :] = qd, qd[-1]
+            tables.append(plan.command.step_table(dt, own * stride))
+        nint = max(tab.step.size for tab in tables)
+        times = np.empty((B, nint + 1))
+        table = np.zeros((B, nint, 3, channels))
+        node_step = np.full((B, nint), -1, dtype=np.int64)
+        p_cmd = np.empty((B, t_samples.size, 3))
+        for i, (plan, tab) in enumerate(zip(plans, tables, strict=True)):
+            n = tab.step.size
+            times[i, : n + 1], times[i, n + 1 :] = tab.times, tab.times[-1]  # padding: length 0
+            table[i, :n] = tab.values
+            node_step[i, :n] = tab.step
             p_cmd[i] = plan.p_cmd(t_samples)
-            params[i] = case_parameters(
-                plan.arm, plan.stiffness_nm_per_rad, plan.damping_nms_per_rad, plan
-            )
-            q0[i] = plan.q0
         motion, total, final = np.zeros((B, 3)), np.zeros((B, 3)), np.zeros((B, 3))
         norm = np.zeros(B)
         diverged = np.empty(B)
-        q_samples = np.zeros((B, t_samples.size, 3)) if record else np.zeros((1, 1, 3))
-        kernel.integrate(
-            params,
-            q0,
-            q_cmd,
-            qd_cmd,
-            p_cmd,
-            dt,
-            stride,
-            self.equations == "printed",
-            motion,
-            total,
-            final,
-            norm,
-            diverged,
-            record,
-            q_samples,
-        )
-        bad = np.flatnonzero(diverged >= 0)
-        if bad.size:
-            i = int(bad[0])
-            raise SimulationError(
-                f"case {i} ({plans[i].scenario.name}) diverged at t = {diverged[i]:.6g} s: the "
-                f"RK4 step {dt:g} s is too large for its drives' stiffness and damping"
+        ns = t_samples.size
+        if not two:
+            params = np.array(
+                [
+                    case_parameters(p.arm, p.stiffness_nm_per_rad, p.damping_nms_per_rad, p)
+                    for p in plans
+                ]
             )
-        return _Run(t_samples, motion, total, final, norm, q_samples)
+            q0 = np.array([p.q0 for p in plans])
+            q_samples = np.zeros((B, ns, 3)) if record else np.zeros((1, 1, 3))
+            kernel.integrate(
+                params, q0, times, table, node_step, p_cmd, self.sample_period_s, stride,
+                self.equations == "printed", motion, total, final, norm, diverged, record,
+                q_samples,
+            )  # fmt: skip
+            samples = np.concatenate([q_samples, np.zeros_like(q_samples)], axis=-1)
+            empty = np.zeros((B, 3))
+            self._raise(plans, diverged, dt)
+            return _Run(t_samples, motion, total, final, norm, samples, empty, empty, empty,
+                        empty, np.zeros(B, dtype=np.int64))  # fmt: skip
+        params = np.array([two_inertia_parameters(p) for p in plans])
+        y0 = np.array([p.state0 for p in plans])
+        peak_torque, saturated, peak_speed = np.zeros((B, 3)), np.zeros((B, 3)), np.zeros((B, 3))
+        switches = np.zeros(B, dtype=np.int64)
+        y_samples = np.zeros((B, ns, 12)) if record else np.zeros((1, 1, 12))
+        u_samples = np.zeros((B, ns, 3)) if record else np.zeros((1, 1, 3))
+        kernel_two_inertia.integrate(
+            params, y0, times, table, node_step, p_cmd, self.sample_period_s, stride,
+            choices.RK4_SUBSTEPS_MAX, motion, total, final, norm, diverged, peak_torque,
+            saturated, peak_speed, switches, record, y_samples, u_samples,
+        )  # fmt: skip
+        self._raise(plans, diverged, dt)
+        return _Run(t_samples, motion, total, final, norm, y_samples, u_samples, peak_torque,
+                    saturated, peak_speed, switches)  # fmt: skip
+
+    @staticmethod
+    def _raise(plans: list[Plan], diverged: Array, dt: float) -> None:
+        bad = np.flatnonzero(diverged != -1.0)
+        if not bad.size:
+            return
+        i = int(bad[0])
+        name = plans[i].scenario.name
+        if diverged[i] == kernel_two_inertia.CHATTER:
+            raise SimulationError(
+                f"case {i} ({name}): the torque clip switched more than "
+                f"{choices.RK4_SUBSTEPS_MAX} times in one step (it chatters)"
+            )
+        raise SimulationError(
+            f"case {i} ({name}) diverged at t = {diverged[i]:.6g} s: the RK4 step {dt:g} s is "
+            "too large for its drives' stiffness and damping"
+        )
 
 
 @dataclass(frozen=True)
@@ -158,11 +210,16 @@ class _Run:
     total: Array
     final: Array
     norm: Array
-    q_samples: Array
+    samples: Array
+    u_samples: Array
+    peak_torque: Array
+    saturated: Array
+    peak_speed: Array
+    switches: NDArray[np.int64]
 
 
 def case_parameters(arm: ArmParameters, k: Array, c: Array, plan: Plan) -> Array:
-    """One row of the kernel's parameter table (layout in :mod:`agrosim.engines.kernel`)."""
+    """One row of the paper kernel's parameter table (layout in :mod:`agrosim.engines.kernel`)."""
     row = np.empty(kernel.N_PARAMS)
     row[kernel.J_Y1], row[kernel.J_X2], row[kernel.J_Y2] = arm.J_Y1, arm.J_X2, arm.J_Y2
     row[kernel.J_Z2], row[kernel.J_X3], row[kernel.J_Y3] = arm.J_Z2, arm.J_X3, arm.J_Y3
@@ -173,4 +230,26 @@ def case_parameters(arm: ArmParameters, k: Array, c: Array, plan: Plan) -> Array
     row[kernel.C1 : kernel.C3 + 1] = c
     row[kernel.RELATIVE] = 1.0 if plan.scenario.damper == "relative" else 0.0
     row[kernel.T_MOTION], row[kernel.T_END] = plan.duration_s, plan.end_time_s
+    return row
+
+
+def two_inertia_parameters(plan: Plan) -> Array:
+    """One row of the two-inertia kernel's table (:mod:`agrosim.engines.kernel_two_inertia`)."""
+    drive = plan.two_inertia
+    assert isinstance(drive, TwoInertiaDrive)
+    kt = kernel_two_inertia
+    row = np.empty(kt.N_PARAMS)
+    row[: kt.ARM_PARAMS] = case_parameters(plan.arm, drive.k, drive.c_t, plan)[: kt.ARM_PARAMS]
+    for start, values in (
+        (kt.B1, drive.B),
+        (kt.K1, drive.k),
+        (kt.CT1, drive.c_t),
+        (kt.CB1, drive.c_b),
+        (kt.KP1, drive.kp),
+        (kt.KD1, drive.kd),
+        (kt.TMAX1, drive.tau_max),
+    ):
+        row[start : start + 3] = values
+    row[kt.GAMMA] = plan.command.link_feedback_gain
+    row[kt.T_MOTION], row[kt.T_END] = plan.duration_s, plan.end_time_s
     return row

@@ -5,7 +5,16 @@ Owns every number of the robot. May import only :mod:`agrosim.errors` and :mod:`
 
 from __future__ import annotations
 
-from agrosim.model.files import ARM_FILE, DATA_DIR, SCENE_FILE, compiled, load_mujoco, model_path
+from agrosim.model.files import (
+    ARM_FILE,
+    DATA_DIR,
+    DRIVES_DIR,
+    SCENE_FILE,
+    compiled,
+    drive_preset_path,
+    load_mujoco,
+    model_path,
+)
 from agrosim.model.parameters import (
     DAMPERS,
     JOINTS,
@@ -20,12 +29,14 @@ __all__ = [
     "ARM_FILE",
     "DAMPERS",
     "DATA_DIR",
+    "DRIVES_DIR",
     "JOINTS",
     "SCENE_FILE",
     "SITE_P",
     "SPRINGS",
     "ArmParameters",
     "compiled",
+    "drive_preset_path",
     "load_mujoco",
     "load_parameters",
     "model_path",

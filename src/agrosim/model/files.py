@@ -18,6 +18,21 @@ DATA_DIR = Path(__file__).resolve().parent / "data"
 """Folder that holds ``agrorobot.xml`` (the arm) and ``scene.xml`` (the arm on a floor)."""
 ARM_FILE = "agrorobot.xml"
 SCENE_FILE = "scene.xml"
+DRIVES_DIR = DATA_DIR / "drives"
+"""Folder of the shipped two-inertia drive files (``models/drives`` links to it)."""
+
+
+def drive_preset_path(name: str) -> Path:
+    """Path of the shipped drive file ``name`` (a value of :data:`agrosim.choices.DRIVE_PRESETS`).
+
+    Raises:
+        ModelError: no drive file of that name is shipped.
+    """
+    from agrosim.choices import DRIVE_PRESETS
+
+    if name not in DRIVE_PRESETS:
+        raise ModelError(f"drive preset {name!r} is unknown; use one of {', '.join(DRIVE_PRESETS)}")
+    return DRIVES_DIR / f"{name}.toml"
 
 
 def model_path(name: str = ARM_FILE) -> Path:

@@ -12,16 +12,102 @@ The paper puts a spring k and a damper c in every drive. Two readings of the dam
 In MuJoCo both are realised with the model's own elements: the position actuator ``spring_i``
 (kp = k) fed θ_cmd, and for ``relative`` the velocity actuator ``damper_i`` (kv = c) fed θ̇_cmd,
 for ``absolute`` the joint's ``damping`` = c with the velocity actuator switched off.
+
+Every drive model follows :class:`Drive`; a plan carries one (:class:`PaperDrive` here, or
+:class:`~agrosim.physics.two_inertia.TwoInertiaDrive`), and each engine realises it.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
 
 import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from agrosim.choices import DAMPER, DamperReading
-from agrosim.model import DAMPERS, JOINTS, SPRINGS
+from agrosim.model import DAMPERS, JOINTS, SPRINGS, ArmParameters
+
+Array = NDArray[np.float64]
+Triple = tuple[float, float, float]
+
+
+@runtime_checkable
+class Drive(Protocol):
+    """What a plan carries of a drive model, and what the engines, reports and checks ask of it."""
+
+    @property
+    def model(self) -> str:
+        """The model's name, a value of :data:`agrosim.choices.DRIVE`."""
+        ...
+
+    @property
+    def stiffness_nm_per_rad(self) -> Triple:
+        """Drive (transmission) stiffness k per joint [N·m/rad]."""
+        ...
+
+    def to_dict(self) -> dict[str, Any]:
+        """Every parameter, units in the keys (for a result's settings and ``summary.json``)."""
+        ...
+
+    def describe(self) -> str:
+        """One line for output headers."""
+        ...
+
+    def linearisation(self, arm: ArmParameters, q_cmd: ArrayLike) -> tuple[Array, ...]:
+        """(q* [rad], M, C, K) of the arm with this drive at rest under the held command ``q_cmd``.
+
+        For the step-size and modal checks of the engines (:mod:`agrosim.physics.modes`).
+        """
+        ...
+
+
+@dataclass(frozen=True)
+class PaperDrive:
+    """The paper's drive as an engine simulates it: k and c per joint and the damper reading."""
+
+    stiffness_nm_per_rad: Triple
+    """k per joint [N·m/rad] (for ``feedback``, the equivalent stiffer drive's)."""
+    damping_nms_per_rad: Triple
+    """c per joint [N·m·s/rad]."""
+    damper: DamperReading
+    """``absolute`` or ``relative`` (module doc)."""
+
+    model = "paper"
+    """The drive model's name."""
+
+    def __post_init__(self) -> None:
+        DAMPER.check(self.damper)
+
+    @property
+    def k(self) -> Array:
+        """Stiffness k (3,) [N·m/rad]."""
+        return np.array(self.stiffness_nm_per_rad)
+
+    @property
+    def c(self) -> Array:
+        """Damping c (3,) [N·m·s/rad]."""
+        return np.array(self.damping_nms_per_rad)
+
+    def to_dict(self) -> dict[str, Any]:  # noqa: D102
+        return {
+            "model": self.model,
+            "stiffness_nm_per_rad": list(self.stiffness_nm_per_rad),
+            "damping_nms_per_rad": list(self.damping_nms_per_rad),
+            "damper": self.damper,
+        }
+
+    def describe(self) -> str:  # noqa: D102
+        return (
+            f"paper drive: k {self.stiffness_nm_per_rad[0]:.6g} N·m/rad, c "
+            f"{self.damping_nms_per_rad[0]:.6g} N·m·s/rad, damper {self.damper}"
+        )
+
+    def linearisation(self, arm: ArmParameters, q_cmd: ArrayLike) -> tuple[Array, ...]:  # noqa: D102
+        from agrosim.physics.modes import paper_drive_matrices
+
+        return paper_drive_matrices(arm, q_cmd, self.k, self.c, self.damper)
 
 
 def drive_torque(

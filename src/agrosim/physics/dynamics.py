@@ -32,6 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from agrosim.choices import DEFAULT_EQUATIONS, EQUATIONS, Equations
 from agrosim.model import ArmParameters
+from agrosim.physics.jets import Jet, sin_cos, stack
 
 Array = NDArray[np.float64]
 
@@ -143,3 +144,71 @@ def inverse_dynamics(
     """Joint torques τ = M q̈ + h + G, (..., 3) in [N·m]."""
     M, h, G = terms(arm, q, qd, equations)
     return np.einsum("...ij,...j->...i", M, np.asarray(qdd, dtype=float)) + h + G
+
+
+def inverse_dynamics_jet(arm: ArmParameters, q: Jet) -> Jet:
+    """Jet of τ = M q̈ + h + G [N·m] along a joint jet ``q`` (batch (..., 3), order K ≥ 2).
+
+    The closed forms of :func:`mass_matrix`, :func:`mass_matrix_derivative` (through the
+    Christoffel symbols) and :func:`gravity`, evaluated in Taylor arithmetic
+    (:mod:`agrosim.physics.jets`), so that the result carries the exact time derivatives
+    τ, τ̇, …, τ^(K−2) along the motion (q̈ consumes two orders). Order 0 equals
+    :func:`inverse_dynamics` and ``pinocchio.rnea`` (tests); the elastic-joint feedforward needs
+    τ̇ and τ̈.
+
+    Returns:
+        Jet of order K − 2 with batch (..., 3).
+    """
+    K = q.order
+    if K < 2:
+        raise ValueError("the joint jet must have order >= 2 (τ needs q̈)")
+    qd, qdd = q.dt(), q.dt().dt()
+    q, qd = q.truncate(K - 2), qd.truncate(K - 2)
+    s2, c2 = sin_cos(q[..., 1])
+    s3, c3 = sin_cos(q[..., 2])
+    s23, c23 = sin_cos(q[..., 1] + q[..., 2])
+    m2, m3, l2, r2, r3 = arm.m2, arm.m3, arm.l2, arm.r2, arm.r3
+    rho = l2 * c2 + r3 * c23
+    M11 = (
+        arm.J_Y1
+        + arm.J_X2 * s2 * s2
+        + arm.J_Y2 * c2 * c2
+        + m2 * r2**2 * c2 * c2
+        + arm.J_X3 * s23 * s23
+        + arm.J_Y3 * c23 * c23
+        + m3 * rho * rho
+    )
+    M22 = arm.J_Z2 + arm.J_Z3 + m2 * r2**2 + m3 * (l2**2 + r3**2) + 2 * m3 * l2 * r3 * c3
+    M23 = arm.J_Z3 + m3 * r3**2 + m3 * l2 * r3 * c3
+    M33 = arm.J_Z3 + m3 * r3**2
+    # The nonzero ∂M_ab/∂q_c of mass_matrix_derivative, keyed (a, b, c).
+    dM = {
+        (0, 0, 1): 2 * s2 * c2 * (arm.J_X2 - arm.J_Y2 - m2 * r2**2)
+        + 2 * s23 * c23 * (arm.J_X3 - arm.J_Y3)
+        - 2 * m3 * rho * (l2 * s2 + r3 * s23),
+        (0, 0, 2): 2 * s23 * c23 * (arm.J_X3 - arm.J_Y3) - 2 * m3 * rho * r3 * s23,
+        (1, 1, 2): -2 * m3 * l2 * r3 * s3,
+        (1, 2, 2): -m3 * l2 * r3 * s3,
+        (2, 1, 2): -m3 * l2 * r3 * s3,
+    }
+    w = [qd[..., i] for i in range(3)]
+    h = [0 * w[0] for _ in range(3)]
+    for i in range(3):
+        for j in range(3):
+            for k in range(3):  # Γ_ijk = ½(∂_k M_ij + ∂_j M_ik − ∂_i M_jk)
+                parts = [
+                    (dM.get((i, j, k)), 0.5),
+                    (dM.get((i, k, j)), 0.5),
+                    (dM.get((j, k, i)), -0.5),
+                ]
+                for d, f in parts:
+                    if d is not None:
+                        h[i] = h[i] + f * d * w[j] * w[k]
+    a = [qdd[..., i] for i in range(3)]
+    g = arm.g
+    G2 = g * (m2 * r2 * c2 + m3 * (l2 * c2 + r3 * c23))
+    G3 = g * m3 * r3 * c23
+    tau1 = M11 * a[0] + h[0]
+    tau2 = M22 * a[1] + M23 * a[2] + h[1] + G2
+    tau3 = M23 * a[1] + M33 * a[2] + h[2] + G3
+    return stack([tau1, tau2, tau3], axis=-1)

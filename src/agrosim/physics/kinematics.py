@@ -13,6 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 from agrosim.choices import BRANCH, DEFAULT_BRANCH, Branch
 from agrosim.errors import WorkspaceError
 from agrosim.model import ArmParameters
+from agrosim.physics.jets import Jet, sin_cos, stack
 
 BASE_AXIS_TOLERANCE_M = 1e-9
 """Distance from the vertical base axis below which θ1 is undefined [m]."""
@@ -254,6 +255,44 @@ def jacobian_solve(arm: ArmParameters, q: ArrayLike, rhs: ArrayLike) -> NDArray[
     return np.stack(
         [u_phi / rho, (z3 * u_r - rho3 * u_z) / det2, (rho2 * u_z - z2 * u_r) / det2], axis=-1
     )
+
+
+def forward_jet(arm: ArmParameters, q: Jet) -> Jet:
+    """Eqs (4)–(6) applied to a jet of joint angles (batch (..., 3)): the jet of P (..., 3) [m]."""
+    s1, c1 = sin_cos(q[..., 0])
+    s2, c2 = sin_cos(q[..., 1])
+    s23, c23 = sin_cos(q[..., 1] + q[..., 2])
+    rho = arm.l2 * c2 + arm.l3 * c23
+    return stack([c1 * rho, s1 * rho, arm.l3 * s23 + arm.l2 * s2 + arm.lambda1], axis=-1)
+
+
+def joint_jet(arm: ArmParameters, p: Jet, branch: Branch = DEFAULT_BRANCH) -> Jet:
+    """The joint reference's jet from the jet of P: exact derivatives of eqs (7)–(9) in time.
+
+    The k-th Taylor coefficient of FK(q(t)) is J(q0) q_k plus a polynomial in q_1 … q_(k−1), so
+    order by order q_k = J(q0)⁻¹ (p_k − [FK(q_0 + … + q_(k−1) τ^(k−1))]_k), with q0 the IK
+    solution (:func:`inverse`) and J⁻¹ the closed-form solve (:func:`jacobian_solve`). This is
+    q̇ = J⁻¹v, q̈ = J⁻¹(a − J̇q̇) and their continuations q⃛ = J⁻¹(j − 2J̇q̈ − J̈q̇), … to any
+    order, without writing J̈ and J⃛ by hand; exact up to rounding (tests compare it with
+    :func:`joint_motion` and finite differences).
+
+    Args:
+        arm: Arm parameters.
+        p: Jet of P, coefficients (K + 1, ..., 3) [m/s^k / k!].
+        branch: IK branch.
+
+    Returns:
+        Jet of q, coefficients (K + 1, ..., 3) [rad/s^k / k!].
+
+    Raises:
+        WorkspaceError: a point is out of reach.
+    """
+    c = np.zeros_like(p.c)
+    c[0] = inverse(arm, p.c[0], branch)
+    for k in range(1, p.order + 1):
+        r = forward_jet(arm, Jet(c[: k + 1])).c[k]  # c[k] is still 0 here
+        c[k] = jacobian_solve(arm, c[0], p.c[k] - r)
+    return Jet(c)
 
 
 def format_point(p: NDArray[np.float64]) -> str:

@@ -1,16 +1,14 @@
 """The commanded path of P: a straight line with a speed profile (Table 1), and its IK reference.
 
 The paper gives, per variant, the start and end of P, the maximum speed V_max and the maximum
-acceleration a_P. The plain reading is a constant-acceleration trapezoid: accelerate at a_max up
-to v_max, cruise, brake at a_max; when the segment is too short to reach v_max the profile is a
-triangle with peak speed √(L a_max). A smoother reading with the same limits, sin² acceleration
-ramps, is the alternative (``profile = "sine"``).
+acceleration a_P; the speed profiles that time the line are in :mod:`agrosim.scenario.profiles`
+(re-exported here). The reference gives the joint angles by IK and, for the elastic-joint
+feedforward, their exact time derivatives up to the fourth (:meth:`Reference.jet`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -18,176 +16,34 @@ from numpy.typing import ArrayLike, NDArray
 from agrosim.choices import DEFAULT_BRANCH, DEFAULT_PROFILE, PROFILE, Branch, ProfileName
 from agrosim.errors import ScenarioError
 from agrosim.model import ArmParameters
-from agrosim.physics.kinematics import joint_motion
+from agrosim.physics.jets import Jet
+from agrosim.physics.kinematics import joint_jet, joint_motion
+from agrosim.scenario.profiles import (
+    BREAKPOINT_MERGE_S,
+    PROFILES,
+    Profile,
+    SCurveProfile,
+    SinusoidalProfile,
+    SmoothJerkProfile,
+    SpeedProfile,
+    TrapezoidalProfile,
+    make_profile,
+    merge_breakpoints,
+)
 
-BREAKPOINT_MERGE_S = 1e-12
-"""Breakpoints closer than this are one [s]: a triangle's ramp-up end and braking start differ
-only by rounding, and an integrator must not be restarted on a segment of 1e-17 s."""
-
-
-def _positive(name: str, value: float, unit: str) -> float:
-    value = float(value)
-    if not np.isfinite(value) or value <= 0:
-        raise ScenarioError(f"{name} = {value!r} {unit} is not allowed; it must be finite and > 0")
-    return value
-
-
-@dataclass(frozen=True)
-class SpeedProfile:
-    """Arc length s(t) along a segment of length L: ramp up, cruise at v_max, brake, symmetric.
-
-    Subclasses give the ramp's shape. Fields are validated: all must be finite and positive.
-    """
-
-    length_m: float
-    """Segment length L [m]."""
-    vmax_mps: float
-    """Maximum speed v_max [m/s]."""
-    amax_mps2: float
-    """Maximum acceleration a_max [m/s²]."""
-
-    def __post_init__(self) -> None:
-        _positive("segment length", self.length_m, "m")
-        _positive("vmax", self.vmax_mps, "m/s")
-        _positive("amax", self.amax_mps2, "m/s²")
-
-    @property
-    def peak_speed_mps(self) -> float:
-        """Speed reached at the end of the ramp [m/s] (< v_max when the segment is too short)."""
-        raise NotImplementedError
-
-    @property
-    def accel_time_s(self) -> float:
-        """Duration of the ramp-up (and of braking) [s]."""
-        raise NotImplementedError
-
-    def ramp(self, tau: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
-        """(s [m], ṡ [m/s], s̈ [m/s²]) at time τ ∈ [0, accel_time_s] into the ramp-up."""
-        raise NotImplementedError
-
-    @property
-    def duration_s(self) -> float:
-        """Total motion time T [s]: two ramps and the cruise between them (none for a triangle)."""
-        ta = self.accel_time_s
-        s_ramp = float(self.ramp(np.array(ta))[0])
-        return 2 * ta + max(0.0, (self.length_m - 2 * s_ramp) / self.peak_speed_mps)
-
-    @property
-    def breakpoints_s(self) -> tuple[float, ...]:
-        """Sorted times in (0, T] where the motion changes phase [s].
-
-        End of ramp-up, start of braking (the same instant for a triangle, given once) and T.
-        """
-        T, ta = self.duration_s, self.accel_time_s
-        return merge_breakpoints((ta, T - ta, T))
-
-    def evaluate(
-        self, t: ArrayLike
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """Arc length, speed and tangential acceleration at times ``t`` [s].
-
-        Before 0 the point rests at s = 0; after T at s = L.
-
-        Returns:
-            (s [m], ds/dt [m/s], d²s/dt² [m/s²]), each shaped like ``t``.
-        """
-        t = np.asarray(t, dtype=float)
-        v, ta, T, L = self.peak_speed_mps, self.accel_time_s, self.duration_s, self.length_m
-        tc = np.clip(t, 0.0, T)
-        up, down = tc < ta, tc > T - ta
-        s_up, v_up, a_up = self.ramp(np.clip(tc, 0.0, ta))
-        s_dn, v_dn, a_dn = self.ramp(np.clip(T - tc, 0.0, ta))  # braking mirrors the ramp
-        s_ta = self.ramp(np.array(ta))[0]
-        s = np.where(up, s_up, np.where(down, L - s_dn, s_ta + v * (tc - ta)))
-        sd = np.where(up, v_up, np.where(down, v_dn, v))
-        sdd = np.where(up, a_up, np.where(down, -a_dn, 0.0))
-        outside = (t < 0) | (t > T)
-        return s, np.where(outside, 0.0, sd), np.where(outside, 0.0, sdd)
-
-
-@dataclass(frozen=True)
-class TrapezoidalProfile(SpeedProfile):
-    """Constant acceleration a_max up to v_max: the plain reading of Table 1.
-
-    A triangle with peak speed √(L a_max) when the segment is too short to reach v_max.
-    """
-
-    @property
-    def peak_speed_mps(self) -> float:  # noqa: D102
-        return min(self.vmax_mps, float(np.sqrt(self.length_m * self.amax_mps2)))
-
-    @property
-    def accel_time_s(self) -> float:  # noqa: D102
-        return self.peak_speed_mps / self.amax_mps2
-
-    def ramp(self, tau: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:  # noqa: D102
-        a = self.amax_mps2
-        return 0.5 * a * tau**2, a * tau, np.full_like(tau, a, dtype=float)
-
-
-@dataclass(frozen=True)
-class SinusoidalProfile(SpeedProfile):
-    """Acceleration a_max sin²(π τ / t_r) on each ramp: continuous acceleration, same limits.
-
-    The ramp lasts t_r = 2 v / a_max (its mean acceleration is a_max / 2); the peak speed is
-    min(v_max, √(L a_max / 2)).
-    """
-
-    @property
-    def peak_speed_mps(self) -> float:  # noqa: D102
-        return min(self.vmax_mps, float(np.sqrt(self.length_m * self.amax_mps2 / 2)))
-
-    @property
-    def accel_time_s(self) -> float:  # noqa: D102
-        return 2 * self.peak_speed_mps / self.amax_mps2
-
-    def ramp(self, tau: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:  # noqa: D102
-        a, tr = self.amax_mps2, self.accel_time_s
-        w = 2 * np.pi / tr
-        s = a * (tau**2 / 4 - (1 - np.cos(w * tau)) / (2 * w**2))
-        v = a * (tau / 2 - np.sin(w * tau) / (2 * w))
-        return s, v, a * np.sin(np.pi * tau / tr) ** 2
-
-
-PROFILES: dict[str, type[SpeedProfile]] = {
-    "trapezoid": TrapezoidalProfile,
-    "sine": SinusoidalProfile,
-}
-"""Speed-profile shapes by name (the names of :data:`agrosim.choices.PROFILE`)."""
-
-
-def merge_breakpoints(times: tuple[float, ...] | list[float]) -> tuple[float, ...]:
-    """Sorted ``times`` with any within :data:`BREAKPOINT_MERGE_S` of the previous one dropped."""
-    out: list[float] = []
-    for t in sorted(float(x) for x in times):
-        if not out or t - out[-1] > BREAKPOINT_MERGE_S * max(1.0, abs(t)):
-            out.append(t)
-    return tuple(out)
-
-
-class Profile(Protocol):
-    """What a path needs of a speed profile (:class:`SpeedProfile` and its relatives)."""
-
-    @property
-    def length_m(self) -> float:
-        """Length travelled [m]."""
-        ...
-
-    @property
-    def duration_s(self) -> float:
-        """Motion time T [s]."""
-        ...
-
-    @property
-    def breakpoints_s(self) -> tuple[float, ...]:
-        """Sorted times in (0, T] where the motion is not smooth [s]."""
-        ...
-
-    def evaluate(
-        self, t: ArrayLike
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """(s [m], ṡ [m/s], s̈ [m/s²]) at times ``t`` [s]."""
-        ...
+__all__ = [
+    "BREAKPOINT_MERGE_S",
+    "PROFILES",
+    "LinePath",
+    "Profile",
+    "Reference",
+    "SCurveProfile",
+    "SinusoidalProfile",
+    "SmoothJerkProfile",
+    "SpeedProfile",
+    "TrapezoidalProfile",
+    "merge_breakpoints",
+]
 
 
 @dataclass(frozen=True)
@@ -227,8 +83,12 @@ class LinePath:
         vmax_mps: float,
         amax_mps2: float,
         kind: ProfileName = DEFAULT_PROFILE,
+        jmax_mps3: float | None = None,
     ) -> LinePath:
-        """The line from ``start_m`` to ``end_m`` with a profile of ``kind`` and these limits."""
+        """The line from ``start_m`` to ``end_m`` with a profile of ``kind`` and these limits.
+
+        ``jmax_mps3`` [m/s³] is the jerk limit of the S-curves (``scurve``, ``smooth-jerk``).
+        """
         PROFILE.check(kind)
         length = float(np.linalg.norm(np.subtract(end_m, start_m)))
         if not np.isfinite(length):
@@ -237,7 +97,7 @@ class LinePath:
             raise ScenarioError(
                 f"start and end are the same point {start_m} m; the path must have a length > 0"
             )
-        return cls(start_m, end_m, PROFILES[kind](length, vmax_mps, amax_mps2))
+        return cls(start_m, end_m, make_profile(kind, length, vmax_mps, amax_mps2, jmax_mps3))
 
     @property
     def length_m(self) -> float:
@@ -298,3 +158,24 @@ class Reference:
         p, v, a = self.path.evaluate(t)
         q, qd, qdd = joint_motion(arm, p, v, a, self.branch)
         return p, q, qd, qdd
+
+    @property
+    def continuous_derivatives(self) -> int:
+        """The highest derivative of the motion that is continuous (the profile's)."""
+        return self.path.profile.continuous_derivatives
+
+    def jet(self, arm: ArmParameters, t: ArrayLike, order: int) -> Jet:
+        """The joint reference's jet at times ``t``: exact q, q̇, …, q⁽ᵒʳᵈᵉʳ⁾ (order ≤ 4).
+
+        P's jet is the profile's derivatives along the line's direction; the joints follow by
+        :func:`~agrosim.physics.kinematics.joint_jet`. At a breakpoint the values are those the
+        profile gives there (evaluate a hair inside a piece for its one-sided limits).
+
+        Returns:
+            Jet with coefficients (order + 1, *t.shape, 3) [rad/s^k / k!].
+        """
+        t = np.asarray(t, dtype=float)
+        d = self.path.profile.derivatives(t, order)  # (order + 1, *t.shape)
+        p = d[..., None] * self.path.direction
+        p[0] = p[0] + np.asarray(self.path.start_m, dtype=float)
+        return joint_jet(arm, Jet.from_derivatives(p), self.branch)

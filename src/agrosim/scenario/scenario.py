@@ -1,7 +1,10 @@
 """Scenarios: the path, the drives and the run length of one simulation; Table 1's presets.
 
 A :class:`Scenario` is a frozen, validated description of what to simulate. Drive stiffness and
-damping default to the model file's values (``None`` here means "as in agrorobot.xml").
+damping default to the model file's values (``None`` here means "as in agrorobot.xml"). The drive
+is the paper's unless ``drive`` holds a :class:`~agrosim.physics.two_inertia.TwoInertiaDrive`;
+then ``stiffness_nm_per_rad`` overrides its k and ``damping_nms_per_rad`` its transmission damping
+c_t (the Kelvin–Voigt element's damper), and ``damper`` does not apply.
 Every choice's allowed values and default come from :mod:`agrosim.choices`.
 """
 
@@ -32,7 +35,9 @@ from agrosim.choices import (
 )
 from agrosim.errors import ScenarioError
 from agrosim.model import ArmParameters
+from agrosim.physics.two_inertia import TwoInertiaDrive
 from agrosim.scenario.path import LinePath, Reference
+from agrosim.scenario.profiles import JERK_LIMITED
 
 RATIO = "(a ratio)"
 FIGURE_OF_VARIANT = {"I": 2, "II": 3, "III": 4}
@@ -51,12 +56,16 @@ class Scenario:
     """Maximum speed of P [m/s]."""
     amax_mps2: float = TABLE1_VARIANTS["I"][1]
     """Maximum acceleration of P [m/s²]."""
+    jmax_mps3: float | None = None
+    """Maximum jerk of P [m/s³] for the S-curve profiles; ``None``: a_max / JERK_TIME_S."""
     stiffness_nm_per_rad: float | None = None
     """Drive stiffness k [N·m/rad]; ``None``: the model file's value."""
     damping_nms_per_rad: float | None = None
     """Drive damping coefficient c [N·m·s/rad]; ``None``: the model file's value."""
     damper: DamperReading = DEFAULT_DAMPER
-    """Damper reading: ``absolute`` −c θ̇ or ``relative`` c(θ̇_cmd − θ̇)."""
+    """Damper reading of the paper's drive: ``absolute`` −c θ̇ or ``relative`` c(θ̇_cmd − θ̇)."""
+    drive: TwoInertiaDrive | None = None
+    """The drive model: ``None`` for the paper's, or a two-inertia drive (``--drive FILE``)."""
     payload_kg: float = 0.0
     """Point mass at P [kg], merged into link 3; unknown to any command shaping."""
     tail_s: float = choices.TAIL_S
@@ -84,6 +93,7 @@ class Scenario:
         for label, value, unit, allow_none, allow_zero in [
             ("vmax", self.vmax_mps, "m/s", False, False),
             ("amax", self.amax_mps2, "m/s²", False, False),
+            ("jmax", self.jmax_mps3, "m/s³", True, False),
             ("stiffness", self.stiffness_nm_per_rad, "N·m/rad", True, False),
             ("damping coefficient", self.damping_nms_per_rad, "N·m·s/rad", True, True),
             ("payload", self.payload_kg, "kg", False, True),
@@ -111,13 +121,41 @@ class Scenario:
             choice.check(getattr(self, choice.name))
         if not isinstance(self.name, str):
             raise ScenarioError(f"name = {self.name!r} must be a string")
+        if self.jmax_mps3 is not None and self.profile not in JERK_LIMITED:
+            raise ScenarioError(
+                f"jmax = {self.jmax_mps3!r} m/s³ applies to the "
+                f"{' and '.join(sorted(JERK_LIMITED))} profiles, not to {self.profile}"
+            )
+        if self.drive is not None and not isinstance(self.drive, TwoInertiaDrive):
+            raise ScenarioError(
+                f"drive = {self.drive!r} must be a TwoInertiaDrive, or None for the paper's drive"
+            )
         self.path  # noqa: B018 -- constructing the path validates it
+
+    @property
+    def jerk_limit_mps3(self) -> float | None:
+        """The S-curves' jerk limit [m/s³]: the given one, or a_max / JERK_TIME_S."""
+        if self.profile not in JERK_LIMITED:
+            return None
+        if self.jmax_mps3 is not None:
+            return float(self.jmax_mps3)
+        return float(self.amax_mps2) / choices.JERK_TIME_S
+
+    @property
+    def drive_model(self) -> str:
+        """``paper`` or ``two-inertia`` (:data:`agrosim.choices.DRIVE`)."""
+        return choices.DEFAULT_DRIVE if self.drive is None else self.drive.model
 
     @property
     def path(self) -> LinePath:
         """The commanded straight line with its speed profile."""
         return LinePath.with_limits(
-            self.start_m, self.end_m, self.vmax_mps, self.amax_mps2, self.profile
+            self.start_m,
+            self.end_m,
+            self.vmax_mps,
+            self.amax_mps2,
+            self.profile,
+            self.jerk_limit_mps3,
         )
 
     @property
@@ -166,6 +204,7 @@ class Scenario:
     def to_dict(self, arm: ArmParameters | None = None) -> dict[str, Any]:
         """Every parameter with its unit in the key; drive values resolved if ``arm`` is given."""
         d = asdict(self)
+        d["drive"] = self.drive_model if self.drive is None else self.drive.to_dict()
         if arm is not None:
             k, c = self.drive_parameters(arm)
             d["stiffness_nm_per_rad"] = k.tolist()

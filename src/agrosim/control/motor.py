@@ -1,0 +1,180 @@
+"""The motor command of two-inertia drives: θ_cmd, θ̇_cmd and τ_ff for every compensation.
+
+The compensations mean what they mean for the paper's drive (:mod:`agrosim.control.compensation`),
+computed from the controller's model (the nominal arm and drive, possibly wrong by
+``controller_mass_scale`` and ``controller_stiffness_scale``, and never knowing a payload):
+
+* ``none``: θ_cmd = q_r, θ̇_cmd = q̇_r, τ_ff = 0 — the paper's setup carried over to the motor
+  loop. At rest the link sags by G/k + G/K_p (both springs in series).
+* ``static``: the static deflection pre-compensated — θ_cmd = q_r + G(q_r)/k with gravity
+  feedforward τ_ff = G(q_r), so that at rest k(θ − q) = G and K_p(θ_cmd − θ) + τ_ff = G hold with
+  q = q_r: the link sits on its reference (the static part of the feedforward below).
+* ``feedforward``: the inversion of the elastic joint, in which the link angle is a flat output
+  (Spong 1987; De Luca & Book 2008, §13.1.2). The link equation gives the transmission torque it
+  needs, τ_s = M q̈ + h + G + c_b q̇; with c_t > 0 the deflection e = θ − q obeys the stable filter
+  c_t ė + k e = τ_s (:mod:`agrosim.control.filters`, from rest), with c_t = 0 it is e = τ_s/k;
+  then ė, ë follow from the exact τ_s, τ̇_s, τ̈_s and the motor must supply τ_m = B θ̈ + τ_s. The
+  command is θ_cmd = θ, θ̇_cmd = θ̇, τ_ff = B θ̈ + τ_s: with the nominal model the PD terms vanish
+  and the link follows the reference exactly — until the clip saturates τ_m. θ̈ needs q⃛ (c_t > 0)
+  or q⁗ (c_t = 0), so the reference must be jerk-limited (``scurve``, ``smooth-jerk``; ``sine``
+  too) or have a continuous jerk (c_t = 0: ``smooth-jerk``, ``sine``).
+* ``feedback``: the feedforward plus link-side feedback on the motor command,
+  θ_cmd = θ_ff + γ(q_r − q) (a link encoder's correction of the motor setpoint, as for the paper's
+  drive). The engines close it: this command carries θ_ff + γ q_r, θ̇_ff + γ q̇_r and
+  :attr:`MotorLaw.link_feedback_gain`, and the motor torque subtracts γ(K_p q + K_d q̇).
+
+q and its derivatives up to q⁗ come from the jet IK (:meth:`Reference.jet`), τ and its derivatives
+from the jet inverse dynamics (:func:`~agrosim.physics.dynamics.inverse_dynamics_jet`): exact up to
+rounding (checked against ``pinocchio.rnea`` and finite differences in the tests).
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import replace
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.interpolate import CubicHermiteSpline, PPoly
+
+from agrosim.control.filters import FirstOrderFilter
+from agrosim.errors import DriveError
+from agrosim.model import ArmParameters
+from agrosim.physics.dynamics import gravity, gravity_jacobian, inverse_dynamics_jet
+from agrosim.physics.two_inertia import TwoInertiaDrive
+from agrosim.scenario import Scenario
+from agrosim.scenario.path import Reference
+
+Array = NDArray[np.float64]
+
+FORCING_NODE_S = 1e-3
+"""Spacing of the exact τ_s, τ̇_s samples whose cubic Hermite interpolant drives the deflection
+filter [s]. Its error h⁴ max|τ_s⁗| / 384 is below 1e-7 N·m on the Table 1 paths; through k it is
+below 1e-11 rad of deflection."""
+ONE_SIDED_S = 1e-10
+"""How far inside a smooth piece its one-sided limits at a breakpoint are sampled [s]."""
+CHANNELS = 9
+"""θ_cmd (3) [rad], θ̇_cmd (3) [rad/s], τ_ff (3) [N·m]."""
+
+
+def scaled_arm(arm: ArmParameters, mass_scale: float) -> ArmParameters:
+    """The arm with every link mass and inertia scaled (a controller's model error)."""
+    if mass_scale == 1.0:
+        return arm
+    names = ("m2", "m3", "J_Y1", "J_X2", "J_Y2", "J_Z2", "J_X3", "J_Y3", "J_Z3")
+    return replace(arm, **{n: mass_scale * getattr(arm, n) for n in names})
+
+
+class MotorLaw:
+    """The command of one scenario's two-inertia drives, from the controller's model."""
+
+    channels = CHANNELS
+
+    def __init__(
+        self,
+        reference: Reference,
+        scenario: Scenario,
+        arm: ArmParameters,
+        drive: TwoInertiaDrive,
+    ) -> None:
+        """Build the command once (module doc).
+
+        Args:
+            reference: The commanded motion.
+            scenario: Gives the compensation, the controller's model errors and γ.
+            arm: The nominal arm (what the controller knows).
+            drive: The nominal drive (the controller knows it; the plant has it).
+
+        Raises:
+            DriveError: the feedforward cannot be bounded on this reference's profile.
+        """
+        self.reference = reference
+        self.compensation = scenario.compensation
+        self.arm = scaled_arm(arm, float(scenario.controller_mass_scale))
+        self.drive = drive.with_values(
+            stiffness_nm_per_rad=tuple(drive.k * float(scenario.controller_stiffness_scale))
+        )
+        self.link_feedback_gain = (
+            float(scenario.feedback_gain) if self.compensation == "feedback" else 0.0
+        )
+        self._filter: FirstOrderFilter | None = None
+        if self.compensation in ("feedforward", "feedback"):
+            self._check_profile()
+            if np.any(self.drive.c_t > 0):
+                self._filter = self._deflection_filter()
+
+    def _check_profile(self) -> None:
+        rigid = bool(np.any(self.drive.c_t == 0))
+        need = 3 if rigid else 2
+        have = self.reference.continuous_derivatives
+        if have < need:
+            what = "q⁗ (some c_t = 0)" if rigid else "q⃛"
+            ok = "smooth-jerk or sine" if rigid else "scurve, smooth-jerk or sine"
+            raise DriveError(
+                f"the feedforward of a two-inertia drive needs {what}, which this profile makes "
+                f"unbounded (only {have} derivatives of its motion are continuous); use "
+                f"--profile {ok}"
+            )
+
+    def _torques(self, t: Array) -> tuple[Array, ...]:
+        """(q, q̇, q̈, τ_s, τ̇_s, τ̈_s) at times t along the reference, each t.shape + (3,)."""
+        qj = self.reference.jet(self.arm, t, 4)
+        tau = inverse_dynamics_jet(self.arm, qj).derivatives()
+        qd = qj.derivatives()
+        cb = self.drive.c_b
+        return qd[0], qd[1], qd[2], tau[0] + cb * qd[1], tau[1] + cb * qd[2], tau[2] + cb * qd[3]
+
+    def _deflection_filter(self) -> FirstOrderFilter:
+        """c_t ė + k e = τ_s(t) for the joints with c_t > 0 (others are given e = τ_s/k)."""
+        edges = (0.0, *self.reference.breakpoints_s)
+        cells, xs = [], []
+        for lo, hi in itertools.pairwise(edges):
+            nodes = np.linspace(lo, hi, max(2, int(np.ceil((hi - lo) / FORCING_NODE_S)) + 1))
+            inner = nodes.copy()
+            inner[0], inner[-1] = lo + ONE_SIDED_S, hi - ONE_SIDED_S  # the piece's own limits
+            _, _, _, ts, tsd, _ = self._torques(inner)
+            spline = CubicHermiteSpline(nodes, ts, tsd, axis=0)
+            cells.append(spline.c)
+            xs.append(spline.x[:-1])
+        x = np.concatenate([*xs, [edges[-1]]])
+        forcing = PPoly.construct_fast(np.concatenate(cells, axis=1), x)
+        rest = self._torques(np.array([-1.0, edges[-1] + 1.0]))[3]
+        ct = np.where(self.drive.c_t > 0, self.drive.c_t, 1.0)  # rigid joints: unused channels
+        return FirstOrderFilter(forcing, self.drive.k, ct, rest[0], rest[1])
+
+    def values(self, t: Array) -> Array:
+        """(θ_cmd, θ̇_cmd, τ_ff) stacked at times ``t`` (any shape), ``t.shape + (9,)``."""
+        t = np.asarray(t, dtype=float)
+        comp = self.compensation
+        if comp == "none":
+            _, q, qd, _ = self.reference.at(self.arm, t)
+            return np.concatenate([q, qd, np.zeros_like(q)], axis=-1)
+        if comp == "static":
+            _, q, qd, _ = self.reference.at(self.arm, t)
+            G = gravity(self.arm, q)
+            Gd = np.einsum("...ij,...j->...i", gravity_jacobian(self.arm, q), qd)
+            k = self.drive.k
+            return np.concatenate([q + G / k, qd + Gd / k, G], axis=-1)
+        theta, thetad, tau_m, q, qd = self.flat_outputs(t)
+        g = self.link_feedback_gain
+        return np.concatenate([theta + g * q, thetad + g * qd, tau_m], axis=-1)
+
+    def flat_outputs(self, t: Array) -> tuple[Array, Array, Array, Array, Array]:
+        """(θ, θ̇, τ_m = B θ̈ + τ_s, q, q̇) of the exact inversion at times ``t`` (module doc)."""
+        t = np.asarray(t, dtype=float)
+        q, qd, qdd, ts, tsd, tsdd = self._torques(t)
+        k, ct, B = self.drive.k, self.drive.c_t, self.drive.B
+        rigid = ct == 0
+        e, ed, edd = ts / k, tsd / k, tsdd / k
+        if self._filter is not None:
+            ef, _ = self._filter(t)
+            safe = np.where(rigid, 1.0, ct)
+            edf = (ts - k * ef) / safe
+            eddf = (tsd - k * edf) / safe
+            e, ed, edd = (np.where(rigid, a, b) for a, b in ((e, ef), (ed, edf), (edd, eddf)))
+        return q + e, qd + ed, B * (qdd + edd) + ts, q, qd
+
+    def link_torque(self, t: Array) -> Array:
+        """M q̈ + h + G along the reference at times ``t`` [N·m] (for the Pinocchio audit)."""
+        _, qd, _, ts, _, _ = self._torques(np.asarray(t, dtype=float))
+        return ts - self.drive.c_b * qd
