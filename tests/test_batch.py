@@ -112,5 +112,8 @@ def test_rk4_time_series_matches_mujoco_pointwise():
     rk = engines.get("analytic-rk4").simulate(s)
     mj = engines.get("mujoco").simulate(s)
     np.testing.assert_array_equal(rk.t, mj.t)
-    # The fixed 0.5 ms RK4 steps across the trapezoid's acceleration jumps: measured 1.6 µm.
-    assert np.abs(rk.error - mj.error).max() < 5e-6
+    # The batched RK4's steps end at the trapezoid's corners: it agrees with the adaptive engine
+    # to 1.9e-10 m (measured), and the gap to MuJoCo, 6.5e-8 m, is MuJoCo's own.
+    assert np.abs(rk.error - mj.error).max() < 2e-7
+    an = engines.get("analytic").simulate(s)
+    assert np.abs(rk.error - an.error).max() < 1e-9

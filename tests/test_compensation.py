@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -13,16 +15,17 @@ from agrosim.scenario import variant
 
 # Max |Δp| [m] of the nominal feedforward on variant III, per engine and damper reading: what
 # remains is numerics, not physics (the exact feedforward makes the link follow the reference).
-# Measured: MuJoCo 3.1e-6 (the held command across the trapezoid's acceleration jumps), the
-# adaptive engine 6e-12 (absolute) and 1.2e-5 (relative: the filter's linear-τ steps), the
-# batched RK4 1.2e-5 (steps across the jumps). Each bound is ~3× its measurement.
+# Measured: MuJoCo 1.15e-7 (the command jumps at the trapezoid's corners, held at its exact step
+# mean), the adaptive engine 6.0e-12 (the relative damper's filter is exact for the piecewise-
+# cubic torque), the batched RK4 1.6e-10 (its steps end at the corners). Each bound is ~3× its
+# measurement, and all are below the 1 µm the report promises.
 FEEDFORWARD_RESIDUAL_M = {
-    ("mujoco", "absolute"): 1e-5,
-    ("mujoco", "relative"): 1e-5,
+    ("mujoco", "absolute"): 4e-7,
+    ("mujoco", "relative"): 4e-7,
     ("analytic", "absolute"): 2e-11,
-    ("analytic", "relative"): 4e-5,
-    ("analytic-rk4", "absolute"): 4e-5,
-    ("analytic-rk4", "relative"): 4e-5,
+    ("analytic", "relative"): 2e-11,
+    ("analytic-rk4", "absolute"): 5e-10,
+    ("analytic-rk4", "relative"): 5e-10,
 }
 
 
@@ -33,7 +36,7 @@ def test_feedforward_removes_the_error_on_every_engine(damper):
     assert none > 5e-3  # without it the error is millimetres
     for name in engines.names():
         residual = engines.get(name).simulate(plan).max_abs_error_m().max()
-        assert residual < FEEDFORWARD_RESIDUAL_M[(name, damper)], (name, residual)
+        assert residual < FEEDFORWARD_RESIDUAL_M[(name, damper)] <= 1e-6, (name, residual)
 
 
 def test_static_compensation_cancels_the_sag_at_rest(arm):
@@ -130,3 +133,40 @@ def test_frontier_limits_bracket_the_tolerance():
             )
         )
         assert rows[0]["max_norm_error_m"] <= tol < rows[1]["max_norm_error_m"], (tol, v)
+
+
+def test_mujoco_holds_a_jumping_command_at_its_exact_step_mean():
+    """The feedforward of the trapezoid jumps at its corners: auto timing holds the exact mean;
+    the midpoint misses the part of a step after a jump (measured 3.1e-6 against 1.15e-7 m)."""
+    plan = build_plan(variant("III", compensation="feedforward"))
+    assert not plan.command.continuous
+    auto = engines.get("mujoco")
+    assert auto.control_scheme(plan) == "mean"  # type: ignore[attr-defined]
+    mean = auto.simulate(plan).max_abs_error_m().max()
+    mid = engines.get("mujoco", control_timing="midpoint").simulate(plan).max_abs_error_m().max()
+    assert mid > 10 * mean
+
+
+def test_the_relative_filter_is_exact_for_its_cubic_forcing():
+    """Against a tight adaptive solution of c ė + k e = τ(t) across the trapezoid's jumps."""
+    from scipy.integrate import solve_ivp
+
+    plan = build_plan(variant("III", compensation="feedforward", damper="relative"))
+    flt = plan.command.law._filter
+    tau, k, c = flt._tau, 25000.0, 200.0
+    edges = [0.0, *plan.reference.breakpoints_s]
+    e = tau.before / k
+    worst = 0.0
+    for lo, hi in itertools.pairwise(edges):
+        t = np.linspace(lo, hi, 40)[1:-1]
+        sol = solve_ivp(
+            lambda tt, ee: (tau(np.array(tt))[0] - k * ee) / c,
+            (lo, hi),
+            e,
+            rtol=1e-12,
+            atol=1e-15,
+            dense_output=True,
+        )
+        worst = max(worst, float(np.abs(flt(t)[0] - sol.sol(t).T).max()))
+        e = sol.y[:, -1]
+    assert worst < 1e-12  # rad; the deflection itself is ~3e-3 rad

@@ -98,10 +98,11 @@ def write_run(out: str | Path, r: SimulationResult) -> Path:
 
 def write_results(path: Path, rows: list[dict[str, Any]]) -> None:
     """Write a sweep's rows as CSV with :data:`agrosim.studies.sweep.COLUMNS`."""
-    from agrosim.studies.sweep import COLUMNS
+    from agrosim.studies.sweep import COLUMNS, DRIVE_COLUMNS
 
+    columns = COLUMNS + (DRIVE_COLUMNS if any(DRIVE_COLUMNS[0] in r for r in rows) else [])
     with path.open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=COLUMNS)
+        w = csv.DictWriter(f, fieldnames=columns)
         w.writeheader()
         for r in rows:
             w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})

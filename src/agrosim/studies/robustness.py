@@ -7,11 +7,18 @@ Two studies on the batched analytic engine (the sweep path):
 * :func:`frontier` — for the tolerances :data:`agrosim.choices.TOLERANCES_M` on the distance
   ‖Δp‖, the largest v_max (a_max = 5 s⁻¹ · v_max, the paper's ratio) whose error stays within
   tolerance, per compensation.
+
+Both take a ``drive``: ``None`` for the paper's ideal drive, or a two-inertia drive, whose torque
+limit is in force (simulated) and whose motor speed limit is checked: with it a speed counts as
+within the frontier only if no motor exceeds its speed limit, and each frontier says why it stops
+— ``error`` (the tolerance is exceeded with the motors within their limits), ``torque`` (it is
+exceeded while a motor's torque clips), ``speed`` (a motor exceeds its speed limit first) — or
+that it does not stop in the searched range (``search range``; the paper's drive has no limits).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +26,7 @@ import numpy as np
 
 from agrosim import choices
 from agrosim.choices import AMAX_PER_VMAX_PER_S, COMPENSATION, TOLERANCES_M
+from agrosim.physics.two_inertia import TwoInertiaDrive
 from agrosim.studies.sweep import SweepGrid, run_sweep
 
 ENGINE = "analytic-rk4"
@@ -36,8 +44,19 @@ PERTURBATIONS: dict[str, tuple[dict[str, Any], float]] = {
 """Controller-model errors (the plant keeps its true values) and an unknown payload [kg]."""
 
 
-def robustness(damper: str | None = None, model: str | Path | None = None) -> list[dict[str, Any]]:
-    """Max ‖Δp‖ over the motion for every compensation × perturbation × Table 1 variant."""
+def robustness(
+    damper: str | None = None,
+    model: str | Path | None = None,
+    drive: TwoInertiaDrive | None = None,
+    profile: str | None = None,
+    timestep_s: float | None = None,
+) -> list[dict[str, Any]]:
+    """Max ‖Δp‖ over the motion for every compensation × perturbation × Table 1 variant.
+
+    ``timestep_s`` overrides the batched engine's step (the numerics check halves it). With a
+    two-inertia drive each row also carries the drive report's peak torque, clipped fraction
+    and peak motor speed per joint.
+    """
     from agrosim.scenario import TABLE1_VARIANTS
 
     rows = []
@@ -49,23 +68,42 @@ def robustness(damper: str | None = None, model: str | Path | None = None) -> li
             payload_kg=(payload,),
             engine=ENGINE,
             **errors,
-            **_damper(damper),
+            **_options(damper, drive, profile),
         )
-        for r in run_sweep(grid, model=model):
+        for r in run_sweep(grid, model=model, timestep_s=timestep_s):
             variant = next(n for n, (v, _) in TABLE1_VARIANTS.items() if v == r["vmax_mps"])
-            rows.append(
-                {
-                    "perturbation": label,
-                    "compensation": r["compensation"],
-                    "variant": variant,
-                    "max_norm_error_m": r["max_norm_error_m"],
-                }
-            )
+            row = {
+                "perturbation": label,
+                "compensation": r["compensation"],
+                "variant": variant,
+                "max_norm_error_m": r["max_norm_error_m"],
+            }
+            rows.append(row | _drive_row(r))
     return rows
 
 
-def _damper(damper: str | None) -> dict[str, Any]:
-    return {} if damper is None else {"damper": (damper,)}
+def _options(
+    damper: str | None, drive: TwoInertiaDrive | None, profile: str | None
+) -> dict[str, Any]:
+    out: dict[str, Any] = {} if damper is None else {"damper": (damper,)}
+    if drive is not None:
+        out["drive"] = drive
+    if profile is not None:
+        out["profile"] = profile
+    return out
+
+
+def _drive_row(r: dict[str, Any]) -> dict[str, Any]:
+    """A sweep row's drive report (lists per joint), or nothing for the paper's drive."""
+    from agrosim.engines.base import DRIVE_KEYS
+
+    if f"{DRIVE_KEYS[0]}_1" not in r:
+        return {}
+    return {key: [r[f"{key}_{j}"] for j in (1, 2, 3)] for key in DRIVE_KEYS}
+
+
+REASONS = ("error", "torque", "speed", "search range")
+"""Why a frontier stops (module doc); ``search range``: it does not, up to the searched top."""
 
 
 @dataclass(frozen=True)
@@ -81,18 +119,36 @@ class Frontier:
     the slowest searched speed; ``inf``: the fastest searched speed still is."""
     joint_speed_limit_mps: float | None
     """Smallest searched v_max at which a joint exceeds 2π rad/s [m/s]."""
+    reason: dict[tuple[str, float], str] = field(default_factory=dict)
+    """(compensation, tolerance [m]) → why the frontier stops there (:data:`REASONS`)."""
+    drive: bool = False
+    """Whether a two-inertia drive's limits were in force."""
 
 
-def _errors(
+@dataclass(frozen=True)
+class _Point:
+    error_m: float
+    clipped: bool
+    too_fast: bool
+
+    def within(self, tol: float) -> bool:
+        return self.error_m <= tol and not self.too_fast
+
+    def why(self) -> str:
+        return "speed" if self.too_fast else "torque" if self.clipped else "error"
+
+
+def _points(
     vmax: list[float],
     compensations: list[str],
-    damper: str | None,
+    options: dict[str, Any],
     errors: dict[str, Any],
     model: str | Path | None,
-) -> list[float]:
-    """Max ‖Δp‖ for paired (v_max, compensation) cases, in order."""
+) -> list[_Point]:
+    """Max ‖Δp‖ and the drive's limits for paired (v_max, compensation) cases, in order."""
+    drive = options.get("drive")
     cases = list(zip(vmax, compensations, strict=True))
-    out = [0.0] * len(cases)
+    out = [_Point(0.0, False, False)] * len(cases)
     for comp in sorted(set(compensations)):
         idx = [i for i, (_, r) in enumerate(cases) if r == comp]
         grid = SweepGrid(
@@ -101,11 +157,17 @@ def _errors(
             compensation=(comp,),
             engine=ENGINE,
             tail_s=FRONTIER_TAIL_S,
-            **_damper(damper),
+            **options,
             **errors,
         )
         for i, row in zip(idx, run_sweep(grid, model=model), strict=True):
-            out[i] = row["max_norm_error_m"]
+            rep = _drive_row(row)
+            clipped = bool(rep) and max(rep["saturated_fraction"]) > 0
+            too_fast = bool(rep) and any(
+                s > lim
+                for s, lim in zip(rep["peak_motor_speed_radps"], drive.speed_max, strict=True)  # type: ignore[union-attr]
+            )
+            out[i] = _Point(row["max_norm_error_m"], clipped, too_fast)
     return out
 
 
@@ -116,15 +178,18 @@ def frontier(
     compensations: tuple[str, ...] = COMPENSATION.values,
     perturbation: str = "nominal",
     model: str | Path | None = None,
+    drive: TwoInertiaDrive | None = None,
+    profile: str | None = None,
 ) -> Frontier:
     """Search, per compensation and tolerance, the largest v_max whose max ‖Δp‖ stays within it.
 
     ``perturbation`` (a key of :data:`PERTURBATIONS` without payload) sets the controller's
-    model error.
+    model error; ``drive`` a two-inertia drive (its motor speed limit then bounds the frontier
+    too, module doc), ``profile`` the speed profile.
 
     A geometric grid over :data:`agrosim.choices.FRONTIER_SEARCH_VMAX_MPS` brackets the first
     crossing; bisection on v_max, all brackets in one batch per round, narrows it to
-    (grid ratio)^(1/2^bisections).
+    (grid ratio)^(1/2^bisections). The reason is read at the bracket's failing end.
     """
     from agrosim.model import load_parameters
     from agrosim.scenario import Scenario
@@ -133,32 +198,35 @@ def frontier(
     errors, payload = PERTURBATIONS[perturbation]
     if payload:
         raise ValueError("the frontier takes controller-model errors, not a payload")
+    options = _options(damper, drive, profile)
     v = np.geomspace(*choices.FRONTIER_SEARCH_VMAX_MPS, n_grid)
     comps = list(compensations)
-    flat = _errors([float(x) for x in v for _ in comps], comps * n_grid, damper, errors, model)
-    err = {r: np.array(flat[i :: len(comps)]) for i, r in enumerate(comps)}
-    brackets: dict[tuple[str, float], tuple[float, float]] = {}
+    flat = _points([float(x) for x in v for _ in comps], comps * n_grid, options, errors, model)
+    pts = {r: flat[i :: len(comps)] for i, r in enumerate(comps)}
+    err = {r: np.array([p.error_m for p in pts[r]]) for r in comps}
+    brackets: dict[tuple[str, float], tuple[float, float, _Point]] = {}
     limit: dict[tuple[str, float], float | None] = {}
+    reason: dict[tuple[str, float], str] = {}
     for r in comps:
         for tol in TOLERANCES_M:
-            bad = np.flatnonzero(err[r] > tol)
-            if bad.size == 0:
-                limit[(r, tol)] = float("inf")
+            bad = [i for i, p in enumerate(pts[r]) if not p.within(tol)]
+            if not bad:
+                limit[(r, tol)], reason[(r, tol)] = float("inf"), "search range"
             elif bad[0] == 0:
-                limit[(r, tol)] = None
+                limit[(r, tol)], reason[(r, tol)] = None, pts[r][0].why()
             else:
-                brackets[(r, tol)] = (float(v[bad[0] - 1]), float(v[bad[0]]))
+                brackets[(r, tol)] = (float(v[bad[0] - 1]), float(v[bad[0]]), pts[r][bad[0]])
     for _ in range(bisections):
         if not brackets:
             break
         keys = list(brackets)
         mids = [float(np.sqrt(brackets[k][0] * brackets[k][1])) for k in keys]
-        errs = _errors(mids, [k[0] for k in keys], damper, errors, model)
-        for k, mid, e in zip(keys, mids, errs, strict=True):
-            lo, hi = brackets[k]
-            brackets[k] = (mid, hi) if e <= k[1] else (lo, mid)
-    for k, (lo, _) in brackets.items():
-        limit[k] = lo
+        found = _points(mids, [k[0] for k in keys], options, errors, model)
+        for k, mid, p in zip(keys, mids, found, strict=True):
+            lo, hi, at_hi = brackets[k]
+            brackets[k] = (mid, hi, at_hi) if p.within(k[1]) else (lo, mid, p)
+    for k, (lo, _, at_hi) in brackets.items():
+        limit[k], reason[k] = lo, at_hi.why()
     arm = load_parameters(model)
     speed_limit = None
     for x in v:
@@ -166,4 +234,4 @@ def frontier(
         if joint_speed_excess(arm, s):
             speed_limit = float(x)
             break
-    return Frontier(v, err, limit, speed_limit)
+    return Frontier(v, err, limit, speed_limit, reason, drive is not None)

@@ -17,7 +17,9 @@ from typing import Any
 
 from agrosim import choices
 from agrosim.choices import COMPENSATION, DAMPER, ENGINE
+from agrosim.engines.base import DRIVE_KEYS
 from agrosim.errors import ScenarioError
+from agrosim.physics.two_inertia import TwoInertiaDrive
 from agrosim.scenario import TABLE1_END_M, TABLE1_START_M, Scenario, read_toml
 
 DEFAULT_CHUNK = {"mujoco": 32, "analytic": 8, "analytic-rk4": 64}
@@ -74,6 +76,10 @@ class SweepGrid:
     """Settling time after the motion [s]."""
     engine: str = ENGINE.default
     """The engine that runs the cases (:func:`agrosim.engines.names`)."""
+    drive: TwoInertiaDrive | None = None
+    """The drive of every case: ``None`` the paper's, or a two-inertia drive (``--drive``)."""
+    jmax_mps3: float | None = None
+    """Jerk limit of the S-curve profiles [m/s³] (``None``: a_max / JERK_TIME_S)."""
 
     def __post_init__(self) -> None:
         if (self.amax_mps2 is None) == (self.amax_ratio is None):
@@ -126,6 +132,8 @@ class SweepGrid:
                 compensation=comp,  # type: ignore[arg-type]
                 controller_mass_scale=self.controller_mass_scale,
                 controller_stiffness_scale=self.controller_stiffness_scale,
+                drive=self.drive,
+                jmax_mps3=self.jmax_mps3,
                 name=f"case {len(out)}",
             )
             out.append(s)
@@ -136,8 +144,17 @@ GRID_KEYS = {f.name for f in fields(SweepGrid)}
 
 
 def load_grid(path: str | Path) -> SweepGrid:
-    """Read a :class:`SweepGrid` from TOML; lists for swept values, scalars for fixed ones."""
+    """Read a :class:`SweepGrid` from TOML; lists for swept values, scalars for fixed ones.
+
+    ``drive`` names the drive as ``--drive`` does: ``paper``, a preset or a drive file (a relative
+    path is looked up beside the grid file first).
+    """
+    from agrosim.scenario.files import resolve_drive
+
     data = read_toml(path, "grid", GRID_KEYS)
+    if "drive" in data:
+        beside = Path(path).parent / str(data["drive"])
+        data["drive"] = resolve_drive(beside if beside.is_file() else str(data["drive"]))
     for key in VALUE_FIELDS:
         if key in data and not isinstance(data[key], list):
             data[key] = [data[key]]
@@ -170,6 +187,11 @@ COLUMNS = (
 )
 """Columns of ``results.csv``: every parameter, then the maxima over the motion and over the
 motion and tail, the error at the end, and the largest distance ‖Δp‖ over the motion."""
+DRIVE_COLUMNS = [
+    f"{key[:-1] if key.endswith('s') else key}_{j}" for key in DRIVE_KEYS for j in (1, 2, 3)
+]
+"""With a two-inertia drive, the drive report per joint: peak |τ_m| [N·m], fraction of the motion
+the clip is active, peak motor speed [rad/s] (``peak_motor_torque_nm_1``, …)."""
 
 
 def run_chunk(
@@ -223,6 +245,10 @@ def run_chunk(
         ):
             row |= {f"{label}_{a}_m": float(x) for a, x in zip("xyz", arr[i], strict=True)}
         row["max_norm_error_m"] = float(r.max_norm_error_motion_m[i])
+        for key in DRIVE_KEYS:
+            values = getattr(r, key)
+            if values is not None:
+                row |= {f"{key}_{j + 1}": float(values[i, j]) for j in range(3)}
         rows.append(row)
     return rows
 
@@ -241,11 +267,13 @@ def run_sweep(
     scheduler: str | None = None,
     nthread: int | None = None,
     progress: Callable[[int], None] | None = None,
+    timestep_s: float | None = None,
 ) -> list[dict[str, Any]]:
     """Run every case of ``grid``; rows in grid order. ``progress(n)`` is told of finished cases.
 
     Without ``scheduler`` the chunks run in this process (one rollout thread or numba thread per
-    core); with it, each chunk is a task on the Dask cluster at that address.
+    core); with it, each chunk is a task on the Dask cluster at that address. ``timestep_s``
+    overrides the engine's step (MuJoCo and the batched engine; in process only).
     """
     from agrosim.engines import get
     from agrosim.model import load_parameters
@@ -258,7 +286,9 @@ def run_sweep(
     parts = list(chunks(cases, size))
     rows: list[dict[str, Any]] = []
     if scheduler is None:
-        options = {"nthread": nthread} if grid.engine == "mujoco" else {}
+        options: dict[str, Any] = {"nthread": nthread} if grid.engine == "mujoco" else {}
+        if timestep_s is not None:
+            options["timestep_s"] = timestep_s
         # One engine, and so one persistent thread pool, for every chunk.
         with get(grid.engine, **options) as runner:  # type: ignore[attr-defined]
             for part in parts:
