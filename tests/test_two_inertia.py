@@ -217,7 +217,7 @@ def test_the_feedforward_is_pinocchios_inverse_dynamics_along_the_reference(arm)
     plan = build_plan(
         variant("III", drive=PRESET, profile="smooth-jerk", compensation="feedforward")
     )
-    law = plan.command.law
+    law = plan.command.law.inversion
     model = load_pinocchio(model_path())
     data = model.createData()
     bps = np.array([0.0, *plan.reference.breakpoints_s])

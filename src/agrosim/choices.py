@@ -187,6 +187,12 @@ TOLERANCES_M = (1e-3, 2e-3, 5e-3)
 """Gripper tolerances of the speed–accuracy frontier [m]."""
 FRONTIER_SEARCH_VMAX_MPS = (0.05, 12.0)
 """Range of the frontier's search over v_max [m/s]."""
+REAL_FRONTIER_SEARCH_VMAX_MPS = (0.2, 12.0)
+"""Range of the real drive's frontier search [m/s]. Its runs last L/v, so the slowest speed sets
+the search's cost; below 0.2 m/s only the uncompensated drive's static sag matters."""
+REAL_FRONTIER_GRID = 13
+"""Points of the real drive's coarse frontier grid (then 7 bisections: the paper drive's
+resolution, 0.4 % in v_max)."""
 FRONTIER_MODEL_ERROR = "stiffness −10 %"
 """The controller-model error of the second frontier (the worst one for the feedforward)."""
 

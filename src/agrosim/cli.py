@@ -19,6 +19,8 @@ from agrosim.choices import (
     BRANCH,
     COMPENSATION,
     DAMPER,
+    DRIVE,
+    DRIVE_PRESETS,
     ENGINE,
     EQUATIONS,
     INITIAL,
@@ -58,6 +60,15 @@ def _choice_flag(g: Any, choice: choices.Choice, many: bool = False, **kw: Any) 
     )
 
 
+def _drive_flag(g: Any) -> None:
+    """``--drive``: the paper's drive, a shipped preset, or a drive file (choices.DRIVE)."""
+    g.add_argument(
+        "--drive",
+        metavar="|".join([DRIVE.default, *DRIVE_PRESETS, "FILE.toml"]),
+        help=f"{DRIVE.help} (default {DRIVE.default})",
+    )
+
+
 def _scenario_args(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("scenario (a Table 1 variant, a TOML file, or flags)")
     src = g.add_mutually_exclusive_group()
@@ -67,9 +78,21 @@ def _scenario_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--end", nargs=3, type=float, metavar=("X", "Y", "Z"), help="end of P [m]")
     g.add_argument("--vmax", type=float, help="max speed of P [m/s]")
     g.add_argument("--amax", type=float, help="max acceleration of P [m/s²]")
-    g.add_argument("--stiffness", type=float, help="drive stiffness k [N·m/rad] (default: model)")
     g.add_argument(
-        "--damping-coefficient", type=float, help="drive damping c [N·m·s/rad] (default: model)"
+        "--jmax",
+        type=float,
+        help="max jerk of P [m/s³] (scurve, smooth-jerk; default a_max/0.05 s)",
+    )
+    _drive_flag(g)
+    g.add_argument(
+        "--stiffness",
+        type=float,
+        help="drive (transmission) stiffness k [N·m/rad] (default: model or drive file)",
+    )
+    g.add_argument(
+        "--damping-coefficient",
+        type=float,
+        help="drive damping c [N·m·s/rad]; with a two-inertia drive its transmission damping c_t",
     )
     _choice_flag(g, DAMPER)
     g.add_argument(
@@ -110,6 +133,7 @@ FLAG_FIELDS = {
     "end": "end_m",
     "vmax": "vmax_mps",
     "amax": "amax_mps2",
+    "jmax": "jmax_mps3",
     "stiffness": "stiffness_nm_per_rad",
     "damping_coefficient": "damping_nms_per_rad",
     "damper": "damper",
@@ -138,6 +162,15 @@ def scenario_from_args(a: argparse.Namespace) -> Scenario:
     for key in ("start_m", "end_m"):
         if key in changes:
             changes[key] = tuple(changes[key])
+    if getattr(a, "drive", None) is not None:
+        from agrosim.scenario.files import resolve_drive
+
+        changes["drive"] = resolve_drive(a.drive)
+    if changes.get("drive") is not None and a.damper is not None:
+        raise AgrosimError(
+            "--damper is the paper drive's reading; a two-inertia drive file gives its "
+            "transmission and bearing damping"
+        )
     if a.scenario:
         return replace(load_scenario(a.scenario), **changes)
     if a.variant:
@@ -195,14 +228,20 @@ def cmd_simulate(a: argparse.Namespace) -> int:
     if a.out is not None:
         check_output_dir(a.out)
     check_speeds(s, a.model, a.strict)
-    r = engine.simulate(build_plan(s, a.model))
+    plan = build_plan(s, a.model)
+    r = engine.simulate(plan)
+    drive = f"damper {s.damper}" if s.drive is None else "two-inertia drive"
     print(
-        f"variant {s.name} · engine {r.engine} ({engine.describe()}) · damper {s.damper} · "
+        f"variant {s.name} · engine {r.engine} ({engine.describe()}) · {drive} · "
         f"{s.profile} · T = {r.duration_s:.4f} s + tail {s.tail_s:g} s"
         + (f" · compensation {s.compensation}" if s.compensation != "none" else "")
         + (f" · payload {s.payload_kg:g} kg" if s.payload_kg else "")
     )
     print(format_table(r.summary()))
+    report = r.drive_report()
+    if report is not None:
+        print(plan.drive.describe())
+        print(format_drive_report(report))
     if a.out is not None:
         write_run(a.out, r)
         print(f"wrote {Path(a.out) / 'timeseries.csv'}, summary.json, errors.png")
@@ -241,9 +280,11 @@ def cmd_reproduce(a: argparse.Namespace) -> int:
     from agrosim.outputs.document import Report
     from agrosim.outputs.files import check_output_dir
     from agrosim.outputs.reproduction_report import headline_table, write_reproduction
+    from agrosim.scenario.files import resolve_drive
     from agrosim.studies.reproduction import STAGES, run_reproduction
 
     check_output_dir(a.out)
+    drive = resolve_drive(a.drive) if a.drive is not None else None
     with tqdm(total=len(STAGES) + 1, desc="reproduce", disable=a.quiet, unit="stage") as bar:
 
         def stage(name: str) -> None:
@@ -251,7 +292,9 @@ def cmd_reproduce(a: argparse.Namespace) -> int:
                 bar.update()
             bar.set_postfix_str(name)
 
-        study = run_reproduction(a.model, a.compensation or choices.DEFAULT_COMPENSATION, stage)
+        study = run_reproduction(
+            a.model, a.compensation or choices.DEFAULT_COMPENSATION, stage, drive
+        )
         bar.update()
         bar.set_postfix_str("writing the report")
         summary = write_reproduction(a.out, study)
@@ -294,6 +337,8 @@ def cmd_sweep(a: argparse.Namespace) -> int:
             start_m=tuple(tuple(p) for p in a.start) if a.start else SweepGrid.start_m,
             end_m=tuple(tuple(p) for p in a.end) if a.end else SweepGrid.end_m,
             profile=a.profile or PROFILE.default,
+            jmax_mps3=a.jmax,
+            drive=_sweep_drive(a),
             branch=a.branch or BRANCH.default,
             initial=a.initial or INITIAL.default,
             tail_s=a.tail if a.tail is not None else choices.TAIL_S,
@@ -325,6 +370,27 @@ def cmd_sweep(a: argparse.Namespace) -> int:
     return 0
 
 
+def _sweep_drive(a: argparse.Namespace) -> Any:
+    from agrosim.scenario.files import resolve_drive
+
+    if a.drive is None:
+        return None
+    drive = resolve_drive(a.drive)
+    if drive is not None and a.damper:
+        raise AgrosimError(
+            "--damper is the paper drive's reading; a two-inertia drive file gives its "
+            "transmission and bearing damping"
+        )
+    return drive
+
+
+def _paper_drive_only(s: Scenario, command: str) -> None:
+    if s.drive is not None:
+        raise AgrosimError(
+            f"{command} shows the paper's drive; --drive applies to simulate, sweep and reproduce"
+        )
+
+
 def cmd_render(a: argparse.Namespace) -> int:
     """Simulate one scenario and write its video, GIF and key frames."""
     from agrosim.engines import get
@@ -333,6 +399,7 @@ def cmd_render(a: argparse.Namespace) -> int:
     from agrosim.plan import build_plan
 
     s = scenario_from_args(a)
+    _paper_drive_only(s, "render")
     settings = RenderSettings(a.width, a.height, a.fps, a.magnify)
     check_output_dir(a.out)
     plan = build_plan(s, a.model)
@@ -353,6 +420,7 @@ def cmd_view(a: argparse.Namespace) -> int:
     from agrosim.plan import build_plan
 
     s = scenario_from_args(a)
+    _paper_drive_only(s, "view")
     plan = build_plan(s, a.model)
     stats = view(plan, seconds=a.seconds, realtime=not a.fast, loop=a.loop)
     print(
@@ -376,6 +444,25 @@ def format_table(summary: dict[str, Any]) -> str:
     lines = [f"{'':24s}" + "".join(f"{h:>{width}s}" for h in ("x [mm]", "y [mm]", "z [mm]"))]
     for (label, _), row in zip(rows, cells, strict=True):
         lines.append(f"{label:24s}" + "".join(f"{c:>{width}s}" for c in row))
+    return "\n".join(lines)
+
+
+def format_drive_report(report: dict[str, Any]) -> str:
+    """The per-joint drive report that ``simulate`` prints (over the motion 0 ≤ t ≤ T)."""
+    rows = [
+        ("peak |τ_m| [N·m]", report["peak_motor_torque_nm"], "{:.2f}"),
+        ("torque limit [N·m]", report["torque_limit_nm"], "{:.6g}"),
+        ("clip active [% of motion]", [100 * x for x in report["saturated_fraction"]], "{:.2f}"),
+        ("peak motor speed [rad/s]", report["peak_motor_speed_radps"], "{:.3f}"),
+        ("speed limit [rad/s]", report["speed_limit_rad_per_s"], "{:.4g}"),
+        ("speed limit exceeded", report["speed_limit_exceeded"], "{}"),
+    ]
+    cells = [[fmt.format(x) for x in v] for _, v, fmt in rows]
+    width = max(10, *(len(c) + 2 for row in cells for c in row))
+    head = "".join(f"{h:>{width}s}" for h in ("joint 1", "joint 2", "joint 3"))
+    lines = [f"{'drive, 0 ≤ t ≤ T':27s}" + head]
+    for (label, _, _), row in zip(rows, cells, strict=True):
+        lines.append(f"{label:27s}" + "".join(f"{c:>{width}s}" for c in row))
     return "\n".join(lines)
 
 
@@ -443,6 +530,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="end of P [m] (repeat for several)",
     )
     _choice_flag(g, PROFILE)
+    g.add_argument("--jmax", type=float, help="max jerk of P [m/s³] (scurve, smooth-jerk)")
+    _drive_flag(g)
     _choice_flag(g, BRANCH)
     _choice_flag(g, INITIAL)
     g.add_argument("--tail", type=float, help=f"settling time [s] (default {choices.TAIL_S})")
@@ -476,6 +565,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", required=True, help="write report.md, report.html")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     _choice_flag(p, COMPENSATION)
+    _drive_flag(p)
     p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("validate", help="audit the paper's equations with Pinocchio")

@@ -27,15 +27,14 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.polynomial import chebyshev
 from numpy.typing import NDArray
 
+from agrosim.control.chebyshev import PiecewiseChebyshev
 from agrosim.control.compensation import (
     PiecewiseTorque,
     RelativeFilter,
-    controller_model,
-    gravity_function,
-    rnea_function,
+    relative_filter,
+    torque_along,
 )
 from agrosim.control.motor import ONE_SIDED_S, MotorLaw
 from agrosim.model import ArmParameters
@@ -74,13 +73,15 @@ class _PaperLaw:
             return
         k, c = scenario.drive_parameters(arm)
         self._k_c, self._c = k * scenario.controller_stiffness_scale, c
-        model = controller_model(model_file, float(scenario.controller_mass_scale))
+        scale = float(scenario.controller_mass_scale)
         if mode == "static":
-            self._static = PiecewiseTorque(reference, arm, gravity_function(model))
+            self._static = torque_along(reference, arm, model_file, scale, "gravity")
         elif scenario.damper == "absolute":
-            self._torque = PiecewiseTorque(reference, arm, rnea_function(model))
+            self._torque = torque_along(reference, arm, model_file, scale, "rnea")
         else:
-            self._filter = RelativeFilter(reference, arm, model, self._k_c, c)
+            self._filter = relative_filter(
+                reference, arm, model_file, scale, _triple(self._k_c), _triple(c)
+            )
 
     def values(self, t: Array) -> Array:
         s = self.scenario
@@ -102,6 +103,10 @@ class _PaperLaw:
             return np.concatenate([q_ff, qd_ff], axis=-1)
         g = s.feedback_gain  # the equivalent drive's command (compensation.effective_drive)
         return np.concatenate([(q_ff + g * q_r) / (1 + g), (qd_ff + g * qd_r) / (1 + g)], axis=-1)
+
+
+def _triple(a: Array) -> tuple[float, float, float]:
+    return (float(a[0]), float(a[1]), float(a[2]))
 
 
 @dataclass(frozen=True)
@@ -214,31 +219,12 @@ class DriveCommand:
     def interpolant(self, lo: float, hi: float) -> Callable[[float], Array]:
         """The command on one smooth piece [lo, hi] as a fast callable f(t) → (channels,).
 
-        The piece is cut into cells of at most :data:`CHEBYSHEV_CELL_S`; on each the command is
-        interpolated at :data:`CHEBYSHEV_DEGREE` + 1 Chebyshev points of the first kind and kept
-        as a polynomial in the cell's local x ∈ [−1, 1], evaluated by Horner's rule. Inside a
-        piece the command is analytic, so the error is at rounding level (tests: < 1e-11 of each
-        channel's scale). Clamped outside [lo, hi].
+        Chebyshev polynomials of degree :data:`CHEBYSHEV_DEGREE` on cells of at most
+        :data:`CHEBYSHEV_CELL_S` (:class:`~agrosim.control.chebyshev.PiecewiseChebyshev`): the
+        command is analytic inside a piece, so the error is at rounding level (tests: < 1e-11 of
+        each channel's scale). Clamped outside [lo, hi].
         """
-        ncell = max(1, math.ceil((hi - lo) / CHEBYSHEV_CELL_S))
-        edges = np.linspace(lo, hi, ncell + 1)
-        mid, half = 0.5 * (edges[1:] + edges[:-1]), 0.5 * (edges[1:] - edges[:-1])
-        n = CHEBYSHEV_DEGREE + 1
-        x = np.cos(np.pi * (np.arange(n) + 0.5) / n)
-        samples = self.values(mid[:, None] + half[:, None] * x[None, :])  # (ncell, n, channels)
-        mono = _monomials(x, samples)
-        inner = edges[1:-1]
-
-        def f(t: float) -> Array:
-            i = int(np.searchsorted(inner, t, side="right"))
-            xx = min(max((t - mid[i]) / half[i], -1.0), 1.0)
-            c = mono[i]
-            v = c[0]
-            for row in c[1:]:
-                v = v * xx + row
-            return v
-
-        return f
+        return PiecewiseChebyshev(self.values, (lo, hi), CHEBYSHEV_CELL_S, CHEBYSHEV_DEGREE).scalar
 
     # --- the batched RK4 engine --------------------------------------------------------------
 
@@ -321,19 +307,6 @@ def _reference_tabulated(
         return np.concatenate([q, qd, *extra], axis=-1)
 
     return _tabulate(values, reference.breakpoints_s, kind, h, nstep, delay)
-
-
-def _monomials(x: Array, samples: Array) -> Array:
-    """Cells' Chebyshev interpolants as monomial coefficients in x, highest power first."""
-    n = x.size
-    T = np.cos(np.outer(np.arange(n), np.arccos(x)))  # T_j(x_i)
-    cheb = (2.0 / n) * np.einsum("ji,cin->cjn", T, samples)
-    cheb[:, 0] /= 2
-    conv = np.zeros((n, n))
-    for j in range(n):
-        poly = chebyshev.cheb2poly(np.eye(n)[j])
-        conv[j, : poly.size] = poly
-    return np.einsum("jm,cjn->cmn", conv, cheb)[:, ::-1]
 
 
 def _build_table(

@@ -142,15 +142,41 @@ class RelativeFilter:
     the static deflection of the arm at rest, and after the motion relaxes to K⁻¹G(θ_r(T)).
     """
 
-    def __init__(
-        self, reference: Reference, arm: ArmParameters, model: pin.Model, k: Array, c: Array
-    ) -> None:
-        self._tau = PiecewiseTorque(reference, arm, rnea_function(model))
+    def __init__(self, tau: PiecewiseTorque, k: Array, c: Array) -> None:
+        self._tau = tau
         self._filter = FirstOrderFilter(self._tau.ppoly(), k, c, self._tau.before, self._tau.after)
 
     def __call__(self, t: Array) -> tuple[Array, Array]:
         """(e, ė) at times ``t``, each ``t.shape + (3,)``."""
         return self._filter(np.asarray(t, dtype=float))
+
+
+@functools.lru_cache(maxsize=64)
+def torque_along(
+    reference: Reference, arm: ArmParameters, model_file: str, mass_scale: float, kind: str
+) -> PiecewiseTorque:
+    """The controller's ``rnea`` (``kind = "rnea"``) or gravity torque along a reference.
+
+    Built once per reference and controller model: the compensations of a sweep's cases that
+    differ only in the plant (a payload, the drive's own values) share it.
+    """
+    model = controller_model(model_file, mass_scale)
+    f = rnea_function(model) if kind == "rnea" else gravity_function(model)
+    return PiecewiseTorque(reference, arm, f)
+
+
+@functools.lru_cache(maxsize=64)
+def relative_filter(
+    reference: Reference,
+    arm: ArmParameters,
+    model_file: str,
+    mass_scale: float,
+    k: tuple[float, float, float],
+    c: tuple[float, float, float],
+) -> RelativeFilter:
+    """The relative damper's deflection filter, built once per reference and controller."""
+    tau = torque_along(reference, arm, model_file, mass_scale, "rnea")
+    return RelativeFilter(tau, np.array(k), np.array(c))
 
 
 def effective_drive(scenario: Scenario, arm: ArmParameters) -> tuple[Array, Array]:

@@ -61,7 +61,8 @@ class FirstOrderFilter:
         starts = self._p(self._x[:-1])  # e_p at each cell's start (its own coefficients)
         # e_p at a cell's end from that cell's polynomial (not the next cell's, where f jumps):
         width = np.diff(self._x)
-        ends = np.stack([np.polyval(self._p.c[:, i], width[i]) for i in range(width.size)])
+        w, cc = width[:, None], self._p.c
+        ends = ((cc[0] * w + cc[1]) * w + cc[2]) * w + cc[3]
         decay = np.exp(-self._lam * width[:, None])
         e = np.empty((self._x.size, self._k.size))
         e[0] = np.asarray(f_before, dtype=float) / self._k

@@ -151,7 +151,8 @@ def record_errors(p, b, k, q1, q2, q3, p_cmd, t_motion, motion, total, norm):
 def integrate(
     params,
     q0,
-    times,
+    offsets,
+    length,
     table,
     node_step,
     p_cmd,
@@ -175,9 +176,10 @@ def integrate(
     Args:
         params: (B, N_PARAMS) case parameters.
         q0: (B, 3) initial link angles [rad] (at rest).
-        times: (B, N + 1) node times [s]; padding intervals have length 0.
-        table: (B, N, 3, 6) each interval's command (θ_cmd, θ̇_cmd) at its start⁺, middle, end⁻.
-        node_step: (B, N) the uniform step index an interval ends on, or −1.
+        offsets: (B + 1,) case b's intervals are ``offsets[b] … offsets[b + 1] − 1``.
+        length: (N,) each interval's length [s].
+        table: (N, 3, 6) each interval's command (θ_cmd, θ̇_cmd) at its start⁺, middle, end⁻.
+        node_step: (N,) the uniform step index an interval ends on, or −1.
         p_cmd: (B, nsample, 3) commanded P at the samples [m].
         sample_period: Sample spacing [s].
         stride: Uniform steps per sample.
@@ -192,7 +194,6 @@ def integrate(
     """
     nb = params.shape[0]
     nsample = p_cmd.shape[1]
-    nint = times.shape[1] - 1
     for b in numba.prange(nb):
         p = params[b]
         q = q0[b].copy()
@@ -203,7 +204,8 @@ def integrate(
         last = min(nsample - 1, math.floor(p[T_END] / sample_period + 1e-9))
         diverged[b] = -1.0
         k = 0
-        for n in range(nint + 1):
+        end = offsets[b + 1]
+        for n in range(offsets[b], end + 1):
             if k >= 0:  # at a sample: record it
                 t = k * sample_period
                 e0, e1, e2 = record_errors(
@@ -217,10 +219,10 @@ def integrate(
                 if k == last:
                     final[b, 0], final[b, 1], final[b, 2] = e0, e1, e2
                     break
-            if n == nint:
+            if n == end:
                 break
-            dt = times[b, n + 1] - times[b, n]
-            c = table[b, n]
+            dt = length[n]
+            c = table[n]
             _accel(p, q, w, c[0, 0:3], c[0, 3:6], printed, a1)
             for i in range(3):
                 qs[i] = q[i] + 0.5 * dt * w[i]
@@ -237,5 +239,5 @@ def integrate(
             for i in range(3):
                 q[i] += dt / 6.0 * (w[i] + 2.0 * w2[i] + 2.0 * w3[i] + w4[i])
                 w[i] += dt / 6.0 * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i])
-            s = node_step[b, n]
+            s = node_step[n]
             k = s // stride if s >= 0 and s % stride == 0 else -1

@@ -167,7 +167,9 @@ def _switch_time(p, y, tab, H, ta, tb, mode, i, bound, work, trial):
 def integrate(
     params,
     y0,
-    times,
+    offsets,
+    start,
+    length,
     table,
     node_step,
     p_cmd,
@@ -192,9 +194,11 @@ def integrate(
     Args:
         params: (B, N_PARAMS) case parameters.
         y0: (B, 12) rest states (q, θ, q̇, θ̇).
-        times: (B, N + 1) node times [s]; padding intervals have length 0.
-        table: (B, N, 3, 9) each interval's (θ_cmd, θ̇_cmd, τ_ff) at its start⁺, middle, end⁻.
-        node_step: (B, N) the uniform step index an interval ends on, or −1.
+        offsets: (B + 1,) case b's intervals are ``offsets[b] … offsets[b + 1] − 1``.
+        start: (N,) each interval's start time [s].
+        length: (N,) each interval's length [s].
+        table: (N, 3, 9) each interval's (θ_cmd, θ̇_cmd, τ_ff) at its start⁺, middle, end⁻.
+        node_step: (N,) the uniform step index an interval ends on, or −1.
         p_cmd: (B, nsample, 3) commanded P at the samples [m].
         sample_period: Sample spacing [s].
         stride: Uniform steps per sample.
@@ -214,7 +218,6 @@ def integrate(
     """
     nb = params.shape[0]
     nsample = p_cmd.shape[1]
-    nint = times.shape[1] - 1
     for b in numba.prange(nb):
         p = params[b]
         y = y0[b].copy()
@@ -225,10 +228,11 @@ def integrate(
         last = min(nsample - 1, math.floor(p[T_END] / sample_period + 1e-9))
         diverged[b] = -1.0
         switches[b] = 0
+        first, end = offsets[b], offsets[b + 1]
         for i in range(3):
-            mode[i] = _mode_after(p, mode, _torque(p, y, table[b, 0, 0], i), i)
+            mode[i] = _mode_after(p, mode, _torque(p, y, table[first, 0], i), i)
         k = 0
-        for n in range(nint + 1):
+        for n in range(first, end + 1):
             if k >= 0:
                 t = k * sample_period
                 in_motion = t <= p[T_MOTION] + 1e-12
@@ -238,7 +242,7 @@ def integrate(
                 if not (math.isfinite(e0) and math.isfinite(e1) and math.isfinite(e2)):
                     diverged[b] = t
                     break
-                row = table[b, 0, 0] if n == 0 else table[b, n - 1, 2]
+                row = table[first, 0] if n == first else table[n - 1, 2]
                 for i in range(3):
                     u = _torque(p, y, row, i)
                     if record:
@@ -252,11 +256,11 @@ def integrate(
                 if k == last:
                     final[b, 0], final[b, 1], final[b, 2] = e0, e1, e2
                     break
-            if n == nint:
+            if n == end:
                 break
-            t0 = times[b, n]
-            H = times[b, n + 1] - t0
-            tab = table[b, n]
+            t0 = start[n]
+            H = length[n]
+            tab = table[n]
             if H > 0.0:
                 for i in range(3):  # a jump of the command at a breakpoint may switch the clip
                     m = _mode_after(p, mode, _torque(p, y, tab[0], i), i)
@@ -310,5 +314,5 @@ def integrate(
                 ta = tb
             if diverged[b] == CHATTER:
                 break
-            s = node_step[b, n]
+            s = node_step[n]
             k = s // stride if s >= 0 and s % stride == 0 else -1

@@ -129,24 +129,20 @@ class Rk4Engine(EngineBase):
         stride = steps_per_sample(self.sample_period_s, dt)
         ends = np.array([p.end_time_s for p in plans])
         t_samples = sample_times(float(ends.max()), self.sample_period_s)
-        channels = plans[0].command.channels
         tables = []
         for plan in plans:
             # Each case's command up to its own end only (the kernel stops there): in a batch of
             # mixed durations the short cases do not pay for the longest one.
             own = min(t_samples.size - 1, math.floor(plan.end_time_s / self.sample_period_s + 1e-9))
             tables.append(plan.command.step_table(dt, own * stride))
-        nint = max(tab.step.size for tab in tables)
-        times = np.empty((B, nint + 1))
-        table = np.zeros((B, nint, 3, channels))
-        node_step = np.full((B, nint), -1, dtype=np.int64)
-        p_cmd = np.empty((B, t_samples.size, 3))
-        for i, (plan, tab) in enumerate(zip(plans, tables, strict=True)):
-            n = tab.step.size
-            times[i, : n + 1], times[i, n + 1 :] = tab.times, tab.times[-1]  # padding: length 0
-            table[i, :n] = tab.values
-            node_step[i, :n] = tab.step
-            p_cmd[i] = plan.p_cmd(t_samples)
+        # Every case's intervals one after the other (no padding: mixed durations cost nothing).
+        offsets = np.zeros(B + 1, dtype=np.int64)
+        offsets[1:] = np.cumsum([tab.step.size for tab in tables])
+        start = np.concatenate([tab.times[:-1] for tab in tables])
+        length = np.concatenate([np.diff(tab.times) for tab in tables])
+        table = np.concatenate([tab.values for tab in tables])
+        node_step = np.concatenate([tab.step for tab in tables])
+        p_cmd = np.stack([plan.p_cmd(t_samples) for plan in plans])
         motion, total, final = np.zeros((B, 3)), np.zeros((B, 3)), np.zeros((B, 3))
         norm = np.zeros(B)
         diverged = np.empty(B)
@@ -161,7 +157,7 @@ class Rk4Engine(EngineBase):
             q0 = np.array([p.q0 for p in plans])
             q_samples = np.zeros((B, ns, 3)) if record else np.zeros((1, 1, 3))
             kernel.integrate(
-                params, q0, times, table, node_step, p_cmd, self.sample_period_s, stride,
+                params, q0, offsets, length, table, node_step, p_cmd, self.sample_period_s, stride,
                 self.equations == "printed", motion, total, final, norm, diverged, record,
                 q_samples,
             )  # fmt: skip
@@ -177,8 +173,8 @@ class Rk4Engine(EngineBase):
         y_samples = np.zeros((B, ns, 12)) if record else np.zeros((1, 1, 12))
         u_samples = np.zeros((B, ns, 3)) if record else np.zeros((1, 1, 3))
         kernel_two_inertia.integrate(
-            params, y0, times, table, node_step, p_cmd, self.sample_period_s, stride,
-            choices.RK4_SUBSTEPS_MAX, motion, total, final, norm, diverged, peak_torque,
+            params, y0, offsets, start, length, table, node_step, p_cmd, self.sample_period_s,
+            stride, choices.RK4_SUBSTEPS_MAX, motion, total, final, norm, diverged, peak_torque,
             saturated, peak_speed, switches, record, y_samples, u_samples,
         )  # fmt: skip
         self._raise(plans, diverged, dt)

@@ -74,14 +74,25 @@ TIMESERIES_COLUMNS = (
 joint angles."""
 
 
+DRIVE_TIMESERIES_COLUMNS = [f"motor{i}_rad" for i in (1, 2, 3)] + [
+    f"tau_m{i}_nm" for i in (1, 2, 3)
+]
+"""Columns added with a two-inertia drive: motor angles (link side) and motor torques."""
+
+
 def write_timeseries(path: Path, r: SimulationResult) -> None:
-    """Write a run's time series as CSV with :data:`TIMESERIES_COLUMNS`."""
+    """Write a run's time series as CSV with :data:`TIMESERIES_COLUMNS` (and the drive's)."""
     import numpy as np
 
-    table = np.column_stack([r.t, r.p_cmd, r.p, r.error, r.q_cmd, r.q])
+    columns = [r.t, r.p_cmd, r.p, r.error, r.q_cmd, r.q]
+    header = list(TIMESERIES_COLUMNS)
+    if r.drive is not None:
+        columns += [r.drive.theta, r.drive.tau_m]
+        header += DRIVE_TIMESERIES_COLUMNS
+    table = np.column_stack(columns)
     with path.open("w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(TIMESERIES_COLUMNS)
+        w.writerow(header)
         w.writerows([[repr(float(x)) for x in row] for row in table])
 
 

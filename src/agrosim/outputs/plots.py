@@ -1,7 +1,7 @@
 """Every figure agrosim draws, as files (matplotlib's Agg backend, no display).
 
-The error against time (like the paper's Figs 2–4), the speed–accuracy frontier, and a sweep's
-error against speed and its heat map.
+The error against time (like the paper's Figs 2–4), the speed–accuracy frontier, a sweep's
+error against speed and its heat map, and the two-inertia drive's gap to the paper's drive.
 """
 
 from __future__ import annotations
@@ -143,3 +143,23 @@ def _value(row: dict[str, Any], name: str) -> Any:
 def _order(x: Any) -> tuple[int, Any]:
     """Numbers in numeric order, anything else after them in text order."""
     return (0, x) if isinstance(x, (int, float)) else (1, str(x))
+
+
+def plot_limit(rows: list[dict[str, Any]], path: Path) -> None:
+    """The gap between the two-inertia drive and the paper's against K_p, log–log, per reading.
+
+    A dotted line of slope −1 through each reading's stiffest point shows the 1/K_p law.
+    """
+    fig, ax = plt.subplots(figsize=(7.0, 4.6), layout="constrained")
+    for reading in dict.fromkeys(r["reading"] for r in rows):
+        sel = [r for r in rows if r["reading"] == reading]
+        kp = np.array([r["motor_kp_nm_per_rad"] for r in sel])
+        gap = np.array([r["gap_m"] for r in sel])
+        (line,) = ax.loglog(kp, 1e6 * gap, "o-", label=f"{reading} damper reading")
+        ax.loglog(kp, 1e6 * gap[-1] * kp[-1] / kp, ":", color=line.get_color(), lw=1)
+    ax.set_xlabel("motor loop stiffness K_p [N·m/rad]   (B = B0·K_p0/K_p, K_d fixed)")
+    ax.set_ylabel("max_t |Δp_two-inertia − Δp_paper| [µm]")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(title="dotted: ∝ 1/K_p", fontsize=8)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

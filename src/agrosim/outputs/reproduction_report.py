@@ -21,8 +21,9 @@ from agrosim.choices import (
     TOLERANCES_M,
 )
 from agrosim.outputs.document import Report
+from agrosim.outputs.drive_report import real_drive_section
 from agrosim.outputs.files import staged_output, write_json
-from agrosim.outputs.plots import plot_errors, plot_frontier
+from agrosim.outputs.plots import plot_errors, plot_frontier, plot_limit
 from agrosim.scenario import FIGURE_OF_VARIANT, TABLE1_VARIANTS, Scenario
 from agrosim.studies.factorial import SCENARIO_FACTORS
 from agrosim.studies.reproduction import Reproduction
@@ -56,7 +57,9 @@ def write_reproduction(out: str | Path, study: Reproduction) -> dict[str, Any]:
             plot_errors([study.runs_mujoco[v], study.runs_analytic[v]], tmp / FIGURES[v])
         plot_frontier(study.frontier, tmp / "frontier.png")
         plot_frontier(study.frontier_model_error, tmp / "frontier_model_error.png")
-        rep = report(study, tmp)
+        plot_frontier(study.real_drive.frontier, tmp / "frontier_real_drive.png")
+        plot_limit(study.real_drive.limit, tmp / "limit_gap.png")
+        rep = report(study, tmp, summary)
         (tmp / "report.md").write_text(rep.markdown())
         (tmp / "report.html").write_text(rep.html())
         write_json(tmp / "summary.json", summary)
@@ -114,7 +117,7 @@ def default_scenario_matches(best: dict[str, str]) -> bool:
     return all(getattr(s, k) == v for k, v in best.items() if k != "equations")
 
 
-def report(study: Reproduction, folder: Path) -> Report:
+def report(study: Reproduction, folder: Path, summary: dict[str, Any] | None = None) -> Report:
     """The whole report; its figures are already in ``folder``."""
     import mujoco
     import pinocchio
@@ -223,6 +226,7 @@ def report(study: Reproduction, folder: Path) -> Report:
         + "."
     )
     rep.blocks += _compensation_section(study, folder).blocks
+    rep.blocks += real_drive_section(summary or study.summary(), folder).blocks
     mj = study.runs_mujoco["I"].settings
     an = study.runs_analytic["I"].settings
     rep.heading("Settings")
@@ -232,8 +236,9 @@ def report(study: Reproduction, folder: Path) -> Report:
             f"{mj['timestep_s'] * 1e3:g} ms, command held at each step's {mj['control_timing']}",
             f"analytic model: scipy {scipy.__version__} {an['method']}, rtol {an['rtol']:g}, "
             f"atol {an['atol']:g}",
-            f"factorial, fit and compensations: batched analytic engine, RK4 "
-            f"{choices.RK4_TIMESTEP_S * 1e3:g} ms",
+            f"factorial, fit, compensations and the real drive: batched analytic engine, RK4 "
+            f"{choices.RK4_TIMESTEP_S * 1e3:g} ms (steps end at the profile's breakpoints and, for "
+            "a two-inertia drive, at the torque clip's switches)",
             f"Pinocchio {pinocchio.__version__}; numpy {np.__version__}",
             f"output samples every {mj['sample_period_s'] * 1e3:g} ms; g = {arm.g:g} m/s²",
         ]

@@ -120,10 +120,10 @@ class Jet:
             return Jet(self.c * np.asarray(other, dtype=float))
         a, b = self._match(other)
         n = a.shape[0]
-        out = np.zeros(np.broadcast_shapes(a.shape, b.shape))
-        for k in range(n):
-            for j in range(k + 1):
-                out[k] += a[j] * b[k - j]
+        out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+        out[0] = a[0] * b[0]
+        for k in range(1, n):  # the Cauchy product, one order at a time
+            out[k] = (a[: k + 1] * b[k::-1]).sum(axis=0)
         return Jet(out)
 
     __rmul__ = __mul__
@@ -142,16 +142,14 @@ class Jet:
 def sin_cos(u: Jet) -> tuple[Jet, Jet]:
     """(sin u, cos u) as jets, by the recurrences in the module doc."""
     n = u.order + 1
-    s = np.zeros_like(u.c)
-    c = np.zeros_like(u.c)
+    s = np.empty_like(u.c)
+    c = np.empty_like(u.c)
     s[0], c[0] = np.sin(u.c[0]), np.cos(u.c[0])
+    shape = (-1,) + (1,) * (u.c.ndim - 1)
+    ju = np.arange(n, dtype=float).reshape(shape) * u.c  # j u_j
     for k in range(1, n):
-        acc_s = np.zeros_like(u.c[0])
-        acc_c = np.zeros_like(u.c[0])
-        for j in range(1, k + 1):
-            acc_s = acc_s + j * u.c[j] * c[k - j]
-            acc_c = acc_c - j * u.c[j] * s[k - j]
-        s[k], c[k] = acc_s / k, acc_c / k
+        s[k] = (ju[1 : k + 1] * c[k - 1 :: -1][:k]).sum(axis=0) / k
+        c[k] = -(ju[1 : k + 1] * s[k - 1 :: -1][:k]).sum(axis=0) / k
     return Jet(s), Jet(c)
 
 

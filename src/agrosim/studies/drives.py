@@ -16,6 +16,7 @@ and MuJoCo in the tests.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -65,6 +66,10 @@ def _step(drive: TwoInertiaDrive) -> float:
     return sample / int(np.ceil(sample / h))
 
 
+LIMIT_TAIL_S = 0.1
+"""Tail of the limit study's runs [s]: the gap is largest during the motion."""
+
+
 def limit_study(
     readings: tuple[DamperReading, ...] = ("absolute", "relative"),
     scales: tuple[float, ...] = LIMIT_SCALES,
@@ -75,20 +80,22 @@ def limit_study(
     """max_t |Δp_two-inertia(t) − Δp_paper(t)| on a variant along the limit schedule.
 
     B0 and K_p0 are joint 1's of ``base`` (default the preset); k and c the arm file's (the
-    paper's), read as c_t = 0, c_b = c (``absolute``) or c_t = c, c_b = 0 (``relative``). Both
-    drives run on the batched engine with the same step, small enough for the stiffest loop.
+    paper's), read as c_t = 0, c_b = c (``absolute``) or c_t = c, c_b = 0 (``relative``). The
+    two-inertia drive runs on the batched engine with a step small enough for its stiffest loop
+    (:func:`fastest_rotor_rate`), the paper's at the engine's default step (both agree with the
+    adaptive engine to < 1e-9 m on this path).
     """
     arm = load_parameters(model)
     base = base or preset()
     b0, kp0 = float(base.B[0]), float(base.kp[0])
     rows = []
     for reading in readings:
+        case = variant(variant_name, damper=reading, tail_s=LIMIT_TAIL_S)
+        paper = get(ENGINE).simulate(build_plan(case, model))
         for s in scales:
             drive = paper_limit_drive(arm, reading, float(s), b0, kp0)
             h = _step(drive)
-            engine = get(ENGINE, timestep_s=h)
-            paper = engine.simulate(build_plan(variant(variant_name, damper=reading), model))
-            two = engine.simulate(build_plan(variant(variant_name, drive=drive), model))
+            two = get(ENGINE, timestep_s=h).simulate(build_plan(replace(case, drive=drive), model))
             gap = float(np.max(np.abs(two.error - paper.error)))
             rows.append(
                 {
@@ -164,16 +171,15 @@ def feedforward_under_saturation(
 
 
 def numerics(
-    coarse: list[dict[str, Any]], fine: list[dict[str, Any]], key: str = "max_norm_error_m"
+    table: list[dict[str, Any]], doubled: list[dict[str, Any]], key: str = "max_norm_error_m"
 ) -> dict[str, float]:
-    """The batched engine's error on a table of figures, estimated by halving its step.
+    """The batched engine's error on a table of figures, estimated by doubling its step.
 
-    RK4's error at h is ≈ 16/15 of the change from h to h/2 (Richardson extrapolation; the
-    scheme is fourth-order at the breakpoints and the clip switches too).
+    RK4's error at h is ≈ 1/15 of the change from h to 2h (Richardson extrapolation; the
+    scheme is fourth-order at the profile's breakpoints and the clip's switches too, tests).
 
     Returns:
-        {"max_m": the largest estimate over the cells, "max_relative": over the cell's value}.
+        {"max_m": the largest estimate over the cells [m], "cells": how many}.
     """
-    est = [16 / 15 * abs(a[key] - b[key]) for a, b in zip(coarse, fine, strict=True)]
-    rel = [e / max(abs(a[key]), 1e-300) for e, a in zip(est, coarse, strict=True)]
-    return {"max_m": float(max(est)), "max_relative": float(max(rel))}
+    est = [abs(a[key] - b[key]) / 15 for a, b in zip(table, doubled, strict=True)]
+    return {"max_m": float(max(est)), "cells": len(est)}

@@ -50,6 +50,7 @@ def robustness(
     drive: TwoInertiaDrive | None = None,
     profile: str | None = None,
     timestep_s: float | None = None,
+    perturbations: tuple[str, ...] = tuple(PERTURBATIONS),
 ) -> list[dict[str, Any]]:
     """Max ‖Δp‖ over the motion for every compensation × perturbation × Table 1 variant.
 
@@ -60,7 +61,8 @@ def robustness(
     from agrosim.scenario import TABLE1_VARIANTS
 
     rows = []
-    for label, (errors, payload) in PERTURBATIONS.items():
+    for label in perturbations:
+        errors, payload = PERTURBATIONS[label]
         grid = SweepGrid(
             vmax_mps=tuple(v for v, _ in TABLE1_VARIANTS.values()),
             amax_ratio=AMAX_PER_VMAX_PER_S,
@@ -145,29 +147,38 @@ def _points(
     errors: dict[str, Any],
     model: str | Path | None,
 ) -> list[_Point]:
-    """Max ‖Δp‖ and the drive's limits for paired (v_max, compensation) cases, in order."""
+    """Max ‖Δp‖ and the drive's limits for paired (v_max, compensation) cases, in order.
+
+    One batch for all of them (the frontier's rounds are a few cases per compensation).
+    """
+    from agrosim.engines import get
+    from agrosim.scenario import Scenario
+    from agrosim.studies.sweep import run_chunk
+
     drive = options.get("drive")
-    cases = list(zip(vmax, compensations, strict=True))
-    out = [_Point(0.0, False, False)] * len(cases)
-    for comp in sorted(set(compensations)):
-        idx = [i for i, (_, r) in enumerate(cases) if r == comp]
-        grid = SweepGrid(
-            vmax_mps=tuple(vmax[i] for i in idx),
-            amax_ratio=AMAX_PER_VMAX_PER_S,
-            compensation=(comp,),
-            engine=ENGINE,
+    base = {k: (v[0] if k == "damper" else v) for k, v in options.items()}
+    cases = [
+        Scenario(
+            vmax_mps=v,
+            amax_mps2=AMAX_PER_VMAX_PER_S * v,
+            compensation=comp,  # type: ignore[arg-type]
             tail_s=FRONTIER_TAIL_S,
-            **options,
+            name=f"frontier {comp} {v:.6g}",
+            **base,
             **errors,
         )
-        for i, row in zip(idx, run_sweep(grid, model=model), strict=True):
-            rep = _drive_row(row)
-            clipped = bool(rep) and max(rep["saturated_fraction"]) > 0
-            too_fast = bool(rep) and any(
-                s > lim
-                for s, lim in zip(rep["peak_motor_speed_radps"], drive.speed_max, strict=True)  # type: ignore[union-attr]
-            )
-            out[i] = _Point(row["max_norm_error_m"], clipped, too_fast)
+        for v, comp in zip(vmax, compensations, strict=True)
+    ]
+    rows = run_chunk(ENGINE, list(enumerate(cases)), model, runner=get(ENGINE))
+    out = []
+    for row in rows:
+        rep = _drive_row(row)
+        clipped = bool(rep) and max(rep["saturated_fraction"]) > 0
+        too_fast = bool(rep) and any(
+            s > lim
+            for s, lim in zip(rep["peak_motor_speed_radps"], drive.speed_max, strict=True)  # type: ignore[union-attr]
+        )
+        out.append(_Point(row["max_norm_error_m"], clipped, too_fast))
     return out
 
 
@@ -180,6 +191,7 @@ def frontier(
     model: str | Path | None = None,
     drive: TwoInertiaDrive | None = None,
     profile: str | None = None,
+    search_mps: tuple[float, float] = choices.FRONTIER_SEARCH_VMAX_MPS,
 ) -> Frontier:
     """Search, per compensation and tolerance, the largest v_max whose max ‖Δp‖ stays within it.
 
@@ -187,8 +199,8 @@ def frontier(
     model error; ``drive`` a two-inertia drive (its motor speed limit then bounds the frontier
     too, module doc), ``profile`` the speed profile.
 
-    A geometric grid over :data:`agrosim.choices.FRONTIER_SEARCH_VMAX_MPS` brackets the first
-    crossing; bisection on v_max, all brackets in one batch per round, narrows it to
+    A geometric grid over ``search_mps`` brackets the first crossing; bisection on v_max, all
+    brackets in one batch per round, narrows it to
     (grid ratio)^(1/2^bisections). The reason is read at the bracket's failing end.
     """
     from agrosim.model import load_parameters
@@ -199,7 +211,7 @@ def frontier(
     if payload:
         raise ValueError("the frontier takes controller-model errors, not a payload")
     options = _options(damper, drive, profile)
-    v = np.geomspace(*choices.FRONTIER_SEARCH_VMAX_MPS, n_grid)
+    v = np.geomspace(*search_mps, n_grid)
     comps = list(compensations)
     flat = _points([float(x) for x in v for _ in comps], comps * n_grid, options, errors, model)
     pts = {r: flat[i :: len(comps)] for i, r in enumerate(comps)}
