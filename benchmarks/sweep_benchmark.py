@@ -15,6 +15,7 @@ import argparse
 import gc
 import resource
 import time
+from dataclasses import replace
 
 import mujoco
 import numpy as np
@@ -156,6 +157,20 @@ def main() -> None:
     print(
         f"  batched / MuJoCo sweep (2 threads) = {sps_an / sps['sweep2']:.2f} (target ≥ 4), "
         f"batched / solve_ivp = {sps_an / sps_ivp:.0f}"
+    )
+
+    # (b2) The batched engine with two-inertia drives on the same grid (k: the transmission's).
+    from agrosim.studies.drives import preset
+
+    drive = preset()
+    sc2 = [replace(s, drive=drive) for s in sc]
+    rk4_dt.simulate_batch(sc2[:2])  # compile
+    t_two, _ = timed(lambda: rk4_dt.simulate_batch(sc2))
+    sps_two = nsteps / t_two
+    print("\n(b2) batched engine, two-inertia drives (switch-aware RK4, same grid and step)")
+    print(
+        f"  two-inertia drives      {sps_two:12.3e}   trajectory-steps/s: "
+        f"{sps_two / sps_an:.2f} of the paper drive's (target ≥ 0.50)"
     )
 
     # (c) Trajectory building as a share of the sweep.

@@ -5,10 +5,13 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
 from agrosim.cli import main
+
+ROOT_DRIVE = Path(__file__).resolve().parents[1] / "models" / "drives" / "servo_harmonic.toml"
 
 
 def run(*args: str) -> subprocess.CompletedProcess[str]:
@@ -80,3 +83,81 @@ def test_failed_run_leaves_no_output(tmp_path):
     r = run("simulate", "--variant", "I", "--end", "0", "0", "1", "--out", str(out))
     assert r.returncode == 2 and "base axis" in r.stderr
     assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_simulate_with_a_drive_file_prints_and_writes_the_drive_report(tmp_path):
+    out = tmp_path / "run"
+    r = run(
+        "simulate", "--variant", "III", "--drive", "models/drives/servo_harmonic.toml",
+        "--out", str(out),
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    for row in ("peak |τ_m| [N·m]", "clip active [% of motion]", "peak motor speed [rad/s]"):
+        assert row in r.stdout
+    s = json.loads((out / "summary.json").read_text())
+    for key in ("peak_motor_torque_nm", "saturated_fraction", "peak_motor_speed_radps"):
+        assert len(s["drive"][key]) == 3
+    assert s["settings"]["drive"]["model"] == "two-inertia"
+    header = (out / "timeseries.csv").read_text().splitlines()[0]
+    assert header.endswith("motor1_rad,motor2_rad,motor3_rad,tau_m1_nm,tau_m2_nm,tau_m3_nm")
+
+
+def test_a_drive_file_with_other_numbers_runs_the_same(tmp_path):
+    text = (
+        (ROOT_DRIVE)
+        .read_text()
+        .replace(
+            "torque_limit_nm = [333.0, 333.0, 157.0]", "torque_limit_nm = [200.0, 250.0, 60.0]"
+        )
+    )
+    f = tmp_path / "weak.toml"
+    f.write_text(text)
+    r = run("simulate", "--variant", "III", "--drive", str(f), "--engine", "analytic-rk4")
+    assert r.returncode == 0, r.stderr
+    clipped = r.stdout.split("clip active [% of motion]")[1].split()[:3]
+    assert all(float(x) > 30 for x in clipped), r.stdout
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--drive", "nope.toml"], "drive 'nope.toml' is not 'paper', a preset"),
+        (["--drive", "servo_harmonic", "--damper", "relative"], "--damper is the paper drive's"),
+        (["--drive", "servo_harmonic", "--compensation", "feedforward"], "use --profile"),
+        (["--jmax", "100"], "applies to the scurve and smooth-jerk profiles"),
+        (
+            ["--drive", "servo_harmonic", "--profile", "smooth-jerk", "--compensation", "feedback"],
+            "MuJoCo cannot realise link-side feedback",
+        ),
+    ],
+)
+def test_bad_drive_input_is_one_line_exit_2(args, needle):
+    r = run("simulate", "--variant", "III", *args)
+    assert r.returncode == 2
+    assert needle in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_a_torque_limit_below_the_static_need_is_one_line(tmp_path):
+    f = tmp_path / "tiny.toml"
+    f.write_text(
+        ROOT_DRIVE.read_text().replace(
+            "torque_limit_nm = [333.0, 333.0, 157.0]", "torque_limit_nm = [333.0, 50.0, 157.0]"
+        )
+    )
+    r = run("simulate", "--variant", "III", "--drive", str(f), "--out", str(tmp_path / "never"))
+    assert r.returncode == 2 and "joint 2 needs" in r.stderr and "torque limit 50 N·m" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "never").exists()
+
+
+def test_sweep_with_a_drive_writes_its_report_columns(tmp_path):
+    out = tmp_path / "sweep"
+    r = run(
+        "sweep", "--vmax", "3.0", "3.71", "--amax-ratio", "5", "--drive", "servo_harmonic",
+        "--engine", "analytic-rk4", "--out", str(out), "--quiet",
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    header = (out / "results.csv").read_text().splitlines()[0].split(",")
+    assert {"peak_motor_torque_nm_1", "saturated_fraction_3", "peak_motor_speed_radps_2"} <= set(
+        header
+    )

@@ -51,6 +51,7 @@ def test_wheel_runs_outside_the_checkout(tmp_path):
     names = zipfile.ZipFile(wheel).namelist()
     assert "agrosim/model/data/agrorobot.xml" in names
     assert "agrosim/model/data/scene.xml" in names
+    assert "agrosim/model/data/drives/servo_harmonic.toml" in names
     site = tmp_path / "site"
     subprocess.run(
         [
@@ -90,4 +91,14 @@ def test_wheel_runs_outside_the_checkout(tmp_path):
     )
     assert r.returncode == 0, r.stderr
     assert "5.7165" in r.stdout  # variant I's max |Δp_z| [mm] (the README rounds it to 5.717)
+    r = subprocess.run(
+        [sys.executable, "-m", "agrosim.cli", "simulate", "--variant", "I", "--drive",
+         "servo_harmonic", "--engine", "analytic-rk4"],
+        cwd=empty,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=False,
+    )  # fmt: skip
+    assert r.returncode == 0 and "peak |τ_m| [N·m]" in r.stdout, r.stderr  # the preset is data
     assert list(empty.iterdir()) == []

@@ -5,6 +5,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import pytest
+
 from agrosim.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -22,18 +24,33 @@ def test_readme_has_two_setup_commands_and_ci_runs_the_test_one():
     assert blocks[1].strip() in ci
 
 
-def test_readme_example_output_is_what_the_code_prints(capsys, tmp_path):
-    block = re.search(r"```console\n\$ agrosim (.*?)\n(.*?)\n```", README, flags=re.S)
-    assert block is not None
-    args = block.group(1).split()
-    args[args.index("--out") + 1] = str(tmp_path / "III")
+SIMULATE_EXAMPLES = re.findall(
+    r"```console\n\$ agrosim (simulate .*?)\n(.*?)\n```", README, flags=re.S
+)
+
+
+def test_readme_has_the_paper_and_the_real_drive_examples():
+    assert len(SIMULATE_EXAMPLES) == 2
+    assert "--drive models/drives/servo_harmonic.toml" in SIMULATE_EXAMPLES[1][0]
+
+
+@pytest.mark.parametrize("example", SIMULATE_EXAMPLES, ids=["paper drive", "real drive"])
+def test_readme_example_output_is_what_the_code_prints(capsys, tmp_path, example):
+    command, output = example
+    args = command.split()
+    if "--out" in args:
+        args[args.index("--out") + 1] = str(tmp_path / "III")
     assert main(args) == 0
     printed = capsys.readouterr().out.replace(str(tmp_path / "III"), "results/III")
-    assert printed.strip() == block.group(2).strip()
+    assert printed.strip() == output.strip()
 
 
-def test_readme_python_example_runs(capsys):
-    (block,) = re.findall(r"```python\n(.*?)\n```", README, flags=re.S)
-    exec(compile(block, "README.md", "exec"), {})
+def test_readme_python_examples_run(capsys):
+    first, segment = re.findall(r"```python\n(.*?)\n```", README, flags=re.S)
+    exec(compile(first, "README.md", "exec"), {})
     printed = capsys.readouterr().out.splitlines()
     assert [line.split()[0] for line in printed] == ["mujoco", "analytic", "analytic-rk4"]
+    exec(compile(segment, "README.md", "exec"), {})
+    line = capsys.readouterr().out.strip()
+    residual = float(line.split("= ")[-1].split()[0])
+    assert line.startswith("T = ") and residual < 1e-6  # the feedforward follows the segment

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import re
 from pathlib import Path
@@ -31,12 +32,14 @@ def test_report_files(study):
         "fig4_variant_III.png",
         "frontier.png",
         "frontier_model_error.png",
+        "frontier_real_drive.png",
+        "limit_gap.png",
         "report.html",
         "report.md",
         "summary.json",
     ]
     html = (out / "report.html").read_text()
-    assert html.count("data:image/png;base64,") == 5  # self-contained
+    assert html.count("data:image/png;base64,") == 7  # self-contained
     assert 'src="http' not in html and "<link" not in html
     md = (out / "report.md").read_text()
     for needle in (
@@ -48,6 +51,9 @@ def test_report_files(study):
         "Errata",
         "Settings",
         "Hypothesis",
+        "Real drives",
+        "The paper's drive is the real drive's limit",
+        "Physics and numerics",
     ):
         assert needle in md
     assert summary["elapsed_s"] < 60
@@ -114,3 +120,29 @@ def test_readme_remedies_table_is_what_reproduce_prints(study):
     assert summary["frontier_with_model_error_mps"]["feedforward@1mm"] == pytest.approx(
         0.742, rel=0.01
     )
+
+
+def test_readme_real_drive_block_is_what_reproduce_prints(study):
+    from agrosim.outputs.drive_report import readme_block
+
+    _, summary = study
+    readme = (ROOT / "README.md").read_text()
+    block = re.search(r"<!-- real-drive:start -->\n(.*?)\n<!-- real-drive:end -->", readme, re.S)
+    assert block is not None and block.group(1).strip() == readme_block(summary).strip()
+
+
+def test_the_real_drive_frontier_is_finite_and_says_why(study):
+    _, summary = study
+    real = summary["real_drive"]
+    assert set(real["frontier_reasons"].values()) <= {"error", "torque", "speed", "search range"}
+    for comp in ("feedforward", "feedback"):
+        for tol in ("1mm", "2mm", "5mm"):
+            v = real["frontier_mps"][f"{comp}@{tol}"]
+            assert v is not None and v < 12, (comp, tol, v)  # no "> 12 m/s" left
+            assert summary["frontier_reasons"][f"{comp}@{tol}"] == "search range"
+    # the paper's drive is the limit: the gap shrinks with K_p in both readings
+    for reading in ("absolute", "relative"):
+        gaps = [r["gap_m"] for r in real["limit"] if r["reading"] == reading]
+        assert all(a > b for a, b in itertools.pairwise(gaps))
+    assert real["numerics"]["real_drive"]["max_m"] < 1e-6
+    assert real["numerics"]["paper_drive"]["max_m"] < 1e-6

@@ -281,3 +281,67 @@ def test_the_gap_to_the_paper_model_shrinks_like_one_over_kp(reading):
     assert all(a > b for a, b in itertools.pairwise(gaps)), gaps
     products = [r["gap_m"] * r["motor_kp_nm_per_rad"] for r in rows]
     assert max(products) / min(products) < (1.35 if reading == "relative" else 1.1), products
+
+
+def test_the_limit_studys_stiff_runs_agree_with_an_implicit_adaptive_solver():
+    """At s = 30 (K_p = 2.9e6 N·m/rad, B = 0.2 kg·m²) DOP853 is step-bound; LSODA is not."""
+    from agrosim.physics.two_inertia import paper_limit_drive
+    from agrosim.studies.drives import LIMIT_TAIL_S, _step, limit_study
+
+    (row,) = limit_study(readings=("absolute",), scales=(30.0,))
+    arm = build_plan(variant("I")).nominal
+    drive = paper_limit_drive(arm, "absolute", 30.0, float(PRESET.B[0]), float(PRESET.kp[0]))
+    case = variant("III", drive=drive, tail_s=LIMIT_TAIL_S)
+    lsoda = engines.get("analytic", method="LSODA").simulate(case)
+    rk4 = engines.get("analytic-rk4", timestep_s=_step(drive)).simulate(case)
+    assert np.abs(lsoda.error - rk4.error).max() < 1e-9
+    paper = engines.get("analytic").simulate(variant("III", tail_s=LIMIT_TAIL_S))
+    assert abs(np.abs(lsoda.error - paper.error).max() - row["gap_m"]) < 1e-9
+
+
+# --- the command's forms ------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("kw", "scheme"),
+    [
+        ({}, "midpoint"),
+        ({"compensation": "feedforward"}, "mean"),
+        ({"drive": PRESET}, "cubic"),
+        ({"drive": PRESET, "profile": "smooth-jerk", "compensation": "feedforward"}, "cubic"),
+        ({"drive": PRESET, "profile": "scurve", "compensation": "feedforward"}, "mean"),
+    ],
+)
+def test_mujoco_chooses_its_control_timing_from_the_drive_and_the_commands_jumps(kw, scheme):
+    plan = build_plan(variant("III", **kw))
+    assert engines.get("mujoco").control_scheme(plan) == scheme  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {"compensation": "feedforward", "damper": "relative"},
+        {"drive": PRESET, "profile": "smooth-jerk", "compensation": "feedback"},
+    ],
+)
+def test_the_adaptive_engines_interpolant_is_the_command_to_rounding(kw):
+    plan = build_plan(variant("III", **kw))
+    cmd = plan.command
+    lo, hi = cmd.breakpoints_s[0], cmd.breakpoints_s[1]
+    f = cmd.interpolant(lo, hi)
+    t = np.linspace(lo, hi, 301)[1:-1]
+    exact = cmd.values(t)
+    got = np.array([f(x) for x in t])
+    scale = np.abs(exact).max(axis=0)
+    assert (np.abs(got - exact).max(axis=0) / scale).max() < 1e-11
+
+
+def test_the_feedforward_is_sampled_through_its_chebyshev_cells_to_1e_8():
+    plan = build_plan(
+        variant("III", drive=PRESET, profile="smooth-jerk", compensation="feedforward")
+    )
+    inv = plan.command.law.inversion
+    t = np.random.default_rng(3).uniform(0, plan.duration_s, 2000)
+    fast, exact = inv.channels(t), inv._exact(t)
+    scale = np.abs(exact).max(axis=0)
+    assert (np.abs(fast - exact).max(axis=0) / scale).max() < 1e-8

@@ -63,6 +63,9 @@ Integrator = Literal["RK4", "implicitfast", "Euler", "implicit"]
 EngineName = Literal["mujoco", "analytic", "analytic-rk4"]
 """``mujoco``: MuJoCo stepping the MJCF model; ``analytic``: the analytic model with an
 adaptive-step solver; ``analytic-rk4``: the analytic model, fixed-step RK4, compiled, batched."""
+AdaptiveMethod = Literal["DOP853", "LSODA", "Radau", "BDF"]
+"""``scipy.integrate.solve_ivp`` method of the adaptive engine's two-inertia runs (DOP853, or an
+implicit one for very stiff motor loops)."""
 ControlTiming = Literal["auto", "midpoint", "start", "mean", "cubic"]
 """How MuJoCo's controls follow the command between steps: held at the step's ``midpoint`` or
 ``start``, held at the command's exact ``mean`` over the step, or ``cubic``: read at every RK4
@@ -126,6 +129,12 @@ COMPENSATION = Choice(
     "drive command shaping (none is the paper's setup)",
 )
 INTEGRATOR = Choice("integrator", get_args(Integrator), DEFAULT_INTEGRATOR, "MuJoCo integrator")
+ADAPTIVE_METHOD = Choice(
+    "method",
+    get_args(AdaptiveMethod),
+    "DOP853",
+    "solve_ivp method of the adaptive engine (two-inertia drives)",
+)
 ENGINE = Choice("engine", get_args(EngineName), DEFAULT_ENGINE, "simulation engine")
 CONTROL_TIMING = Choice(
     "control_timing",

@@ -43,16 +43,13 @@ class AnalyticEngine(EngineBase):
     """Relative tolerance of the integrator."""
     atol: float = choices.ANALYTIC_ATOL
     """Absolute tolerance of the integrator [rad], [rad/s]."""
-    method: str = "DOP853"
+    method: choices.AdaptiveMethod = choices.ADAPTIVE_METHOD.default  # type: ignore[assignment]
     """``solve_ivp`` method of two-inertia runs (``LSODA`` or ``Radau`` for very stiff motor
     loops, where DOP853's cost grows with the loop's bandwidth); the paper's drive uses DOP853."""
 
     def __post_init__(self) -> None:
         choices.EQUATIONS.check(self.equations)
-        if self.method not in ("DOP853", "LSODA", "Radau", "BDF"):
-            raise ScenarioError(
-                f"method {self.method!r} is unknown; use DOP853, LSODA, Radau or BDF"
-            )
+        choices.ADAPTIVE_METHOD.check(self.method)
 
     def describe(self) -> str:  # noqa: D102
         return f"DOP853, {self.equations} equations"

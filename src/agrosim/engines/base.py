@@ -160,9 +160,9 @@ class BatchResult:
     def from_results(cls, results: Sequence[SimulationResult]) -> BatchResult:
         """The maxima of full time series (for engines that integrate one case at a time)."""
         reports = [r.drive_report() for r in results]
-        drive: dict[str, Array | None] = dict.fromkeys(DRIVE_KEYS)
+        drive: dict[str, Array | None] = dict.fromkeys(REPORT_KEYS)
         if any(rep is not None for rep in reports):
-            for key in DRIVE_KEYS:
+            for key in REPORT_KEYS:
                 drive[key] = np.array(
                     [np.full(3, np.nan) if rep is None else rep[key] for rep in reports]
                 )
@@ -195,7 +195,7 @@ class BatchResult:
         return cls(**out)  # type: ignore[arg-type]
 
 
-DRIVE_KEYS = ("peak_motor_torque_nm", "saturated_fraction", "peak_motor_speed_radps")
+REPORT_KEYS = ("peak_motor_torque_nm", "saturated_fraction", "peak_motor_speed_radps")
 """The drive report's per-joint figures that a batch keeps (and ``summary.json``'s ``drive``)."""
 
 

@@ -288,3 +288,27 @@ def real_drive_section(summary: dict[str, Any], folder: Path) -> Report:
         f"The real-drive part of this study took {real['elapsed_s']:.1f} s (batched engine)."
     )
     return rep
+
+
+def readme_block(summary: dict[str, Any]) -> str:
+    """The README's real-drive block: the side-by-side table and the limit, from ``summary``."""
+    real = summary["real_drive"]
+    rep = Report("")
+    rep.table(*readme_table(summary))
+    table = "\n".join(rep.markdown().splitlines()[2:]).strip()
+    last = {r["reading"]: r for r in real["limit"]}
+    first = {r["reading"]: r for r in reversed(real["limit"])}
+    limit = "; ".join(
+        f"{k}: {1e3 * first[k]['gap_m']:.3f} mm at K_p = {first[k]['motor_kp_nm_per_rad']:.4g} "
+        f"N·m/rad, {1e3 * last[k]['gap_m']:.4f} mm at {last[k]['motor_kp_nm_per_rad']:.4g} "
+        f"(gap·K_p → {last[k]['gap_times_kp']:.1f} m·N·m/rad)"
+        for k in last
+    )
+    num = real["numerics"]
+    return (
+        f"{table}\n\n"
+        f"The gap to the paper's drive on variant III shrinks like 1/K_p — {limit}. Numerics "
+        f"(step doubling) is at most {num['paper_drive']['max_m']:.2g} m of any paper-drive "
+        f"figure and {num['real_drive']['max_m']:.2g} m of any real-drive one; the rest is "
+        "physics."
+    )

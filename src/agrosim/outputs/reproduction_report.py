@@ -21,7 +21,7 @@ from agrosim.choices import (
     TOLERANCES_M,
 )
 from agrosim.outputs.document import Report
-from agrosim.outputs.drive_report import real_drive_section
+from agrosim.outputs.drive_report import frontier_cell, real_drive_section
 from agrosim.outputs.files import staged_output, write_json
 from agrosim.outputs.plots import plot_errors, plot_frontier, plot_limit
 from agrosim.scenario import FIGURE_OF_VARIANT, TABLE1_VARIANTS, Scenario
@@ -40,13 +40,8 @@ def _pct(x: float) -> str:
     return f"{100 * x:+.1f} %"
 
 
-def _limit(v: float | None) -> str:
-    lo, hi = choices.FRONTIER_SEARCH_VMAX_MPS
-    if v is None:
-        return f"not even at {lo:g} m/s"
-    if v == float("inf"):
-        return f"> {hi:g} m/s (searched up to {hi:g})"
-    return f"{v:.3g} m/s"
+def _limit(v: float | None, reason: str) -> str:
+    return frontier_cell(v, reason, choices.FRONTIER_SEARCH_VMAX_MPS)
 
 
 def write_reproduction(out: str | Path, study: Reproduction) -> dict[str, Any]:
@@ -103,7 +98,10 @@ def remedies_table(summary: dict[str, Any]) -> tuple[list[str], list[list[str]]]
     rows = []
     for comp in COMPENSATION.values:
         f1 = summary["frontier_mps"][f"{comp}@{tol}"]
-        rows.append([f"`{comp}`", *(f"{1e3 * cell[(comp, p)]:.3f}" for p in perts), _limit(f1)])
+        why = summary["frontier_reasons"][f"{comp}@{tol}"]
+        rows.append(
+            [f"`{comp}`", *(f"{1e3 * cell[(comp, p)]:.3f}" for p in perts), _limit(f1, why)]
+        )
     return [
         "remedy",
         *(f"III, {p} [mm]" for p in perts),
@@ -277,15 +275,19 @@ def _compensation_section(study: Reproduction, folder: Path) -> Report:
         "whose max ‖Δp‖ over the motion stays within each tolerance; grid search then bisection "
         "on the batched engine. The path commands a joint faster than "
         f"{choices.JOINT_SPEED_LIMIT_RAD_S:.4g} rad/s from v_max ≈ "
-        f"{front.joint_speed_limit_mps:.3g} m/s on."
+        f"{front.joint_speed_limit_mps:.3g} m/s on. The paper's ideal drive has no torque or "
+        "speed limit: a frontier that does not stop in the searched range stops nowhere for it "
+        "(the real drive below is where limits come in)."
     )
     error = FRONTIER_MODEL_ERROR[len("stiffness ") :]
     rows = [
         [comp]
-        + [_limit(front.limit_mps[(comp, tol)]) for tol in TOLERANCES_M]
+        + [_limit(front.limit_mps[(comp, t)], front.reason[(comp, t)]) for t in TOLERANCES_M]
         + [
-            _limit(front_err.limit_mps[(comp, tol)]) if (comp, tol) in front_err.limit_mps else "—"
-            for tol in TOLERANCES_M
+            _limit(front_err.limit_mps[(comp, t)], front_err.reason[(comp, t)])
+            if (comp, t) in front_err.limit_mps
+            else "—"
+            for t in TOLERANCES_M
         ]
         for comp in COMPENSATION.values
     ]

@@ -173,6 +173,19 @@ class TwoInertiaDrive:
         """Motor speed limit (3,) [rad/s]."""
         return np.array(self.speed_limit_rad_per_s)
 
+    @property
+    def fastest_rotor_rate_per_s(self) -> float:
+        """The largest |λ| of B λ² + (K_d + c_t) λ + (K_p + k) = 0 over the joints [1/s].
+
+        The rotor's own modes with its link held: for stiff motor loops (B → 0, K_p → ∞) the
+        fastest of the linearised arm, so they bound a fixed integration step (RK4 is stable up
+        to |λ h| ≈ 2.785 on the real axis).
+        """
+        B, C, K = self.B, self.kd + self.c_t, self.kp + self.k
+        disc = C * C - 4 * B * K
+        rate = np.where(disc >= 0, (C + np.sqrt(np.abs(disc))) / (2 * B), np.sqrt(K / B))
+        return float(np.max(rate))
+
     def with_values(self, **changes: PerJoint) -> TwoInertiaDrive:
         """A copy with some parameters replaced (validated like the constructor)."""
         return replace(self, **changes)  # type: ignore[arg-type]

@@ -1,12 +1,13 @@
 """What to simulate: the path, its speed profile, Table 1's presets, scenario files, checks.
 
-The checks find, before any simulation, a path that IK cannot follow. May import
+The checks find, before any simulation, a path that IK cannot follow. Drive files are read here
+too (:func:`load_drive`, :func:`resolve_drive`). May import
 :mod:`agrosim.physics`, :mod:`agrosim.model`, :mod:`agrosim.choices` and :mod:`agrosim.errors`.
 """
 
 from __future__ import annotations
 
-from agrosim.scenario.files import load_scenario, read_toml
+from agrosim.scenario.files import load_drive, load_scenario, read_toml, resolve_drive
 from agrosim.scenario.path import PROFILES, LinePath
 from agrosim.scenario.scenario import (
     FIGURE_OF_VARIANT,
@@ -25,7 +26,9 @@ __all__ = [
     "TABLE1_VARIANTS",
     "LinePath",
     "Scenario",
+    "load_drive",
     "load_scenario",
     "read_toml",
+    "resolve_drive",
     "variant",
 ]

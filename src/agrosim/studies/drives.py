@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from agrosim import choices
-from agrosim.choices import LIMIT_SCALES, DamperReading
+from agrosim.choices import DAMPER, LIMIT_SCALES, DamperReading
 from agrosim.engines import get
 from agrosim.model import load_parameters
 from agrosim.physics.two_inertia import TwoInertiaDrive, paper_limit_drive
@@ -48,21 +48,9 @@ def preset(name: str = choices.REAL_DRIVE_PRESET) -> TwoInertiaDrive:
     return drive
 
 
-def fastest_rotor_rate(drive: TwoInertiaDrive) -> float:
-    """The largest |λ| of B λ² + (K_d + c_t) λ + (K_p + k) = 0 over the joints [1/s].
-
-    The rotor's own modes with the link held: for stiff motor loops (B → 0, K_p → ∞) they are the
-    fastest of the linearised arm, and they bound a fixed step.
-    """
-    B, C, K = drive.B, drive.kd + drive.c_t, drive.kp + drive.k
-    disc = C * C - 4 * B * K
-    rate = np.where(disc >= 0, (C + np.sqrt(np.abs(disc))) / (2 * B), np.sqrt(K / B))
-    return float(np.max(rate))
-
-
 def _step(drive: TwoInertiaDrive) -> float:
     sample = choices.SAMPLE_PERIOD_S
-    h = min(choices.RK4_TIMESTEP_S, STEPS_PER_FASTEST_MODE / fastest_rotor_rate(drive))
+    h = min(choices.RK4_TIMESTEP_S, STEPS_PER_FASTEST_MODE / drive.fastest_rotor_rate_per_s)
     return sample / int(np.ceil(sample / h))
 
 
@@ -71,7 +59,7 @@ LIMIT_TAIL_S = 0.1
 
 
 def limit_study(
-    readings: tuple[DamperReading, ...] = ("absolute", "relative"),
+    readings: tuple[DamperReading, ...] = DAMPER.values,  # type: ignore[assignment]
     scales: tuple[float, ...] = LIMIT_SCALES,
     variant_name: str = "III",
     model: str | Path | None = None,
@@ -82,8 +70,8 @@ def limit_study(
     B0 and K_p0 are joint 1's of ``base`` (default the preset); k and c the arm file's (the
     paper's), read as c_t = 0, c_b = c (``absolute``) or c_t = c, c_b = 0 (``relative``). The
     two-inertia drive runs on the batched engine with a step small enough for its stiffest loop
-    (:func:`fastest_rotor_rate`), the paper's at the engine's default step (both agree with the
-    adaptive engine to < 1e-9 m on this path).
+    (``TwoInertiaDrive.fastest_rotor_rate_per_s``), the paper's at the engine's default step (both
+    agree with the adaptive engine to < 1e-9 m on this path).
     """
     arm = load_parameters(model)
     base = base or preset()

@@ -97,11 +97,11 @@ def _options(
 
 def _drive_row(r: dict[str, Any]) -> dict[str, Any]:
     """A sweep row's drive report (lists per joint), or nothing for the paper's drive."""
-    from agrosim.engines.base import DRIVE_KEYS
+    from agrosim.engines.base import REPORT_KEYS
 
-    if f"{DRIVE_KEYS[0]}_1" not in r:
+    if f"{REPORT_KEYS[0]}_1" not in r:
         return {}
-    return {key: [r[f"{key}_{j}"] for j in (1, 2, 3)] for key in DRIVE_KEYS}
+    return {key: [r[f"{key}_{j}"] for j in (1, 2, 3)] for key in REPORT_KEYS}
 
 
 REASONS = ("error", "torque", "speed", "search range")

@@ -17,7 +17,7 @@ from typing import Any
 
 from agrosim import choices
 from agrosim.choices import COMPENSATION, DAMPER, ENGINE
-from agrosim.engines.base import DRIVE_KEYS
+from agrosim.engines.base import REPORT_KEYS
 from agrosim.errors import ScenarioError
 from agrosim.physics.two_inertia import TwoInertiaDrive
 from agrosim.scenario import TABLE1_END_M, TABLE1_START_M, Scenario, read_toml
@@ -187,9 +187,7 @@ COLUMNS = (
 )
 """Columns of ``results.csv``: every parameter, then the maxima over the motion and over the
 motion and tail, the error at the end, and the largest distance ‖Δp‖ over the motion."""
-DRIVE_COLUMNS = [
-    f"{key[:-1] if key.endswith('s') else key}_{j}" for key in DRIVE_KEYS for j in (1, 2, 3)
-]
+DRIVE_COLUMNS = [f"{key}_{j}" for key in REPORT_KEYS for j in (1, 2, 3)]
 """With a two-inertia drive, the drive report per joint: peak |τ_m| [N·m], fraction of the motion
 the clip is active, peak motor speed [rad/s] (``peak_motor_torque_nm_1``, …)."""
 
@@ -245,7 +243,7 @@ def run_chunk(
         ):
             row |= {f"{label}_{a}_m": float(x) for a, x in zip("xyz", arr[i], strict=True)}
         row["max_norm_error_m"] = float(r.max_norm_error_motion_m[i])
-        for key in DRIVE_KEYS:
+        for key in REPORT_KEYS:
             values = getattr(r, key)
             if values is not None:
                 row |= {f"{key}_{j + 1}": float(values[i, j]) for j in range(3)}
