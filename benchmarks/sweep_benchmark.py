@@ -164,9 +164,12 @@ def main() -> None:
 
     drive = preset()
     sc2 = [replace(s, drive=drive) for s in sc]
-    rk4_dt.simulate_batch(sc2[:2])  # compile
-    t_two, _ = timed(lambda: rk4_dt.simulate_batch(sc2))
-    sps_two = nsteps / t_two
+    rk4_dt.simulate_batch(sc2)  # compile, and build the plans' caches as for the paper's
+    t_paper = t_two = float("inf")
+    for _ in range(5):  # alternating, best of each: the machine is shared
+        t_paper = min(t_paper, timed(lambda: rk4_dt.simulate_batch(sc), 1)[0])
+        t_two = min(t_two, timed(lambda: rk4_dt.simulate_batch(sc2), 1)[0])
+    sps_two, sps_an = nsteps / t_two, nsteps / t_paper
     print("\n(b2) batched engine, two-inertia drives (switch-aware RK4, same grid and step)")
     print(
         f"  two-inertia drives      {sps_two:12.3e}   trajectory-steps/s: "

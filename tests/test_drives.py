@@ -216,3 +216,27 @@ def test_the_inverse_dynamics_jet_is_the_inverse_dynamics_and_pinocchio(arm):
     data = model.createData()
     rnea = np.array([pin.rnea(model, data, *x) for x in zip(d[0], d[1], d[2], strict=True)])
     assert np.abs(tau - rnea).max() < 1e-11 * np.abs(rnea).max()
+
+
+def test_the_paper_drive_gives_its_linearisation_for_the_modal_checks():
+    from agrosim.physics import modes
+    from agrosim.plan import build_plan
+
+    plan = build_plan(variant("III"))
+    M, C, K = plan.drive.linearisation(plan.arm, plan.command.at_rest())
+    expected = modes.paper_drive_modes(plan.arm, plan.command.at_rest())
+    got = modes.quadratic_modes(M, C, K)
+    np.testing.assert_allclose([m.omega_n_rad_s for m in got], [m.omega_n_rad_s for m in expected])
+
+
+def test_the_two_inertia_drive_gives_its_linearisation_for_the_modal_checks(preset):
+    from agrosim.physics import modes
+    from agrosim.plan import build_plan
+
+    if not hasattr(modes, "two_inertia_matrices"):
+        pytest.skip("the modal map of two-inertia drives (physics.modes) is not in this version")
+    real = build_plan(variant("III", drive=preset))
+    M6, C6, K6 = real.drive.linearisation(real.arm, real.command.at_rest())
+    np.testing.assert_allclose(np.diag(M6)[3:], preset.rotor_inertia_kgm2)
+    fastest = max(abs(m.eigenvalue) for m in modes.quadratic_modes(M6, C6, K6))
+    assert 0.8 < preset.fastest_rotor_rate_per_s / fastest <= 1.0

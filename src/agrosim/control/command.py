@@ -119,6 +119,10 @@ class StepTable:
     """(N, 3, channels): each interval's one-sided value at its start, its middle, its end."""
     step: NDArray[np.int64]
     """(N,): the uniform step index an interval ends on, or −1 (it ends at a breakpoint)."""
+    starts: Array
+    """(N,): each interval's start time [s]."""
+    lengths: Array
+    """(N,): each interval's length [s]."""
 
 
 class DriveCommand:
@@ -329,9 +333,10 @@ def _build_table(
         right[at - 1] = values(times[at] - ONE_SIDED_S)
     table = np.stack([left, mids, right], axis=1)
     step = np.where(is_bp[1:], -1, np.round(times[1:] / h).astype(np.int64))
-    for a in (times, table, step):
+    starts, lengths = times[:-1].copy(), np.diff(times)
+    for a in (times, table, step, starts, lengths):
         a.flags.writeable = False
-    return StepTable(times, table, step)
+    return StepTable(times, table, step, starts, lengths)
 
 
 def _on_grid(b: float, h: float) -> bool:

@@ -151,10 +151,9 @@ def record_errors(p, b, k, q1, q2, q3, p_cmd, t_motion, motion, total, norm):
 def integrate(
     params,
     q0,
-    offsets,
-    length,
-    table,
-    node_step,
+    lengths,
+    tables,
+    node_steps,
     p_cmd,
     sample_period,
     stride,
@@ -176,10 +175,10 @@ def integrate(
     Args:
         params: (B, N_PARAMS) case parameters.
         q0: (B, 3) initial link angles [rad] (at rest).
-        offsets: (B + 1,) case b's intervals are ``offsets[b] … offsets[b + 1] − 1``.
-        length: (N,) each interval's length [s].
-        table: (N, 3, 6) each interval's command (θ_cmd, θ̇_cmd) at its start⁺, middle, end⁻.
-        node_step: (N,) the uniform step index an interval ends on, or −1.
+        lengths: per case (a typed list), (N_b,) each interval's length [s].
+        tables: per case, (N_b, 3, 6) each interval's command (θ_cmd, θ̇_cmd) at its start⁺,
+            middle and end⁻ (the plan's own read-only table: no copy).
+        node_steps: per case, (N_b,) the uniform step index an interval ends on, or −1.
         p_cmd: (B, nsample, 3) commanded P at the samples [m].
         sample_period: Sample spacing [s].
         stride: Uniform steps per sample.
@@ -204,8 +203,10 @@ def integrate(
         last = min(nsample - 1, math.floor(p[T_END] / sample_period + 1e-9))
         diverged[b] = -1.0
         k = 0
-        end = offsets[b + 1]
-        for n in range(offsets[b], end + 1):
+        ib = np.int64(b)  # prange's index is unsigned; typed lists take a signed one
+        length, table, node_step = lengths[ib], tables[ib], node_steps[ib]
+        end = length.size
+        for n in range(end + 1):
             if k >= 0:  # at a sample: record it
                 t = k * sample_period
                 e0, e1, e2 = record_errors(

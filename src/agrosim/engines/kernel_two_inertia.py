@@ -52,25 +52,25 @@ def _torque(p, y, c, i):
 
 
 @numba.njit(cache=True, inline="always")
+def _joint(p, y, c, mode, i, out):
+    """Joint i's rotor acceleration into ``out``; returns its link-side force τ_s − c_b q̇."""
+    ts = p[K1 + i] * (y[3 + i] - y[i]) + p[CT1 + i] * (y[9 + i] - y[6 + i])
+    tm = _torque(p, y, c, i) if mode[i] == 0 else mode[i] * p[TMAX1 + i]
+    out[9 + i] = (tm - ts) / p[B1 + i]
+    out[i] = y[6 + i]
+    out[3 + i] = y[9 + i]
+    return ts - p[CB1 + i] * y[6 + i]
+
+
+@numba.njit(cache=True, inline="always")
 def _rhs(p, y, c, mode, out):
     """Ẏ of the 12 states with the clip frozen at ``mode`` (3 ints)."""
     m11, m22, m23, m33, h1, h2, h3, g2, g3 = terms_scalar(
         p, y[0], y[1], y[2], y[6], y[7], y[8], False
     )
-    f0 = f1 = f2 = 0.0
-    for i in range(3):
-        ts = p[K1 + i] * (y[3 + i] - y[i]) + p[CT1 + i] * (y[9 + i] - y[6 + i])
-        tm = _torque(p, y, c, i) if mode[i] == 0 else mode[i] * p[TMAX1 + i]
-        out[9 + i] = (tm - ts) / p[B1 + i]
-        out[i] = y[6 + i]
-        out[3 + i] = y[9 + i]
-        fi = ts - p[CB1 + i] * y[6 + i]
-        if i == 0:
-            f0 = fi - h1
-        elif i == 1:
-            f1 = fi - h2 - g2
-        else:
-            f2 = fi - h3 - g3
+    f0 = _joint(p, y, c, mode, 0, out) - h1
+    f1 = _joint(p, y, c, mode, 1, out) - h2 - g2
+    f2 = _joint(p, y, c, mode, 2, out) - h3 - g3
     det = m22 * m33 - m23 * m23  # M is block-diagonal: joint 1 alone, joints 2–3 coupled
     out[6] = f0 / m11
     out[7] = (m33 * f1 - m23 * f2) / det
@@ -88,18 +88,28 @@ def _interp(tab, H, tau, out):
         out[j] = l0 * tab[0, j] + lm * tab[1, j] + l1 * tab[2, j]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _rk4(p, y, tab, H, ta, tb, mode, out, work):
     """One RK4 sub-step from τ_a to τ_b inside an interval of length H, clip frozen."""
-    k1, k2, k3, k4, ys = work[0], work[1], work[2], work[3], work[4]
-    c0, cm, c1 = work[5, :9], work[6, :9], work[7, :9]
     if ta == 0.0 and tb == H:  # a whole step: the table's own stage values
-        c0[:], cm[:], c1[:] = tab[0], tab[1], tab[2]
+        _rk4_stages(p, y, tab[0], tab[1], tab[2], tb - ta, mode, out, work)
     else:
+        c0, cm, c1 = work[5, :9], work[6, :9], work[7, :9]
         _interp(tab, H, ta, c0)
         _interp(tab, H, 0.5 * (ta + tb), cm)
         _interp(tab, H, tb, c1)
-    h = tb - ta
+        _rk4_stages(p, y, c0, cm, c1, tb - ta, mode, out, work)
+
+
+@numba.njit(cache=True, inline="always")
+def _rk4_stages(p, y, c0, cm, c1, h, mode, out, work):
+    """Classic RK4 over h with the command rows at the start, the middle and the end."""
+    _rk4_buffers(p, y, c0, cm, c1, h, mode, out, work[0], work[1], work[2], work[3], work[4])
+
+
+@numba.njit(cache=True, inline="always")
+def _rk4_buffers(p, y, c0, cm, c1, h, mode, out, k1, k2, k3, k4, ys):
+    """:func:`_rk4_stages` with its stage buffers given one by one."""
     _rhs(p, y, c0, mode, k1)
     for j in range(12):
         ys[j] = y[j] + 0.5 * h * k1[j]
@@ -167,11 +177,10 @@ def _switch_time(p, y, tab, H, ta, tb, mode, i, bound, work, trial):
 def integrate(
     params,
     y0,
-    offsets,
-    start,
-    length,
-    table,
-    node_step,
+    starts,
+    lengths,
+    tables,
+    node_steps,
     p_cmd,
     sample_period,
     stride,
@@ -194,11 +203,11 @@ def integrate(
     Args:
         params: (B, N_PARAMS) case parameters.
         y0: (B, 12) rest states (q, θ, q̇, θ̇).
-        offsets: (B + 1,) case b's intervals are ``offsets[b] … offsets[b + 1] − 1``.
-        start: (N,) each interval's start time [s].
-        length: (N,) each interval's length [s].
-        table: (N, 3, 9) each interval's (θ_cmd, θ̇_cmd, τ_ff) at its start⁺, middle, end⁻.
-        node_step: (N,) the uniform step index an interval ends on, or −1.
+        starts: per case (a typed list), (N_b,) each interval's start time [s].
+        lengths: per case, (N_b,) each interval's length [s].
+        tables: per case, (N_b, 3, 9) each interval's (θ_cmd, θ̇_cmd, τ_ff) at its start⁺,
+            middle and end⁻ (the plan's own read-only table: no copy).
+        node_steps: per case, (N_b,) the uniform step index an interval ends on, or −1.
         p_cmd: (B, nsample, 3) commanded P at the samples [m].
         sample_period: Sample spacing [s].
         stride: Uniform steps per sample.
@@ -228,7 +237,9 @@ def integrate(
         last = min(nsample - 1, math.floor(p[T_END] / sample_period + 1e-9))
         diverged[b] = -1.0
         switches[b] = 0
-        first, end = offsets[b], offsets[b + 1]
+        ib = np.int64(b)  # prange's index is unsigned; typed lists take a signed one
+        start, length, table, node_step = starts[ib], lengths[ib], tables[ib], node_steps[ib]
+        first, end = 0, length.size
         for i in range(3):
             mode[i] = _mode_after(p, mode, _torque(p, y, table[first, 0], i), i)
         k = 0
@@ -261,8 +272,14 @@ def integrate(
             t0 = start[n]
             H = length[n]
             tab = table[n]
-            if H > 0.0:
-                for i in range(3):  # a jump of the command at a breakpoint may switch the clip
+            jumped = n == first
+            if not jumped:  # a jump of the command at a breakpoint may switch the clip
+                for j in range(9):
+                    if tab[0, j] != table[n - 1, 2, j]:
+                        jumped = True
+                        break
+            if H > 0.0 and jumped:
+                for i in range(3):
                     m = _mode_after(p, mode, _torque(p, y, tab[0], i), i)
                     if m != mode[i]:
                         mode[i] = m

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
+from numba.typed import List
 from numpy.typing import NDArray
 
 from agrosim import choices
@@ -135,13 +136,14 @@ class Rk4Engine(EngineBase):
             # mixed durations the short cases do not pay for the longest one.
             own = min(t_samples.size - 1, math.floor(plan.end_time_s / self.sample_period_s + 1e-9))
             tables.append(plan.command.step_table(dt, own * stride))
-        # Every case's intervals one after the other (no padding: mixed durations cost nothing).
-        offsets = np.zeros(B + 1, dtype=np.int64)
-        offsets[1:] = np.cumsum([tab.step.size for tab in tables])
-        start = np.concatenate([tab.times[:-1] for tab in tables])
-        length = np.concatenate([np.diff(tab.times) for tab in tables])
-        table = np.concatenate([tab.values for tab in tables])
-        node_step = np.concatenate([tab.step for tab in tables])
+        # Every case's own table, passed as it is (no padding, no copy: mixed durations cost
+        # nothing and a sweep's tables stay in the plans' caches).
+        starts, lengths, table, node_step = List(), List(), List(), List()
+        for tab in tables:
+            starts.append(tab.starts)
+            lengths.append(tab.lengths)
+            table.append(tab.values)
+            node_step.append(tab.step)
         p_cmd = np.stack([plan.p_cmd(t_samples) for plan in plans])
         motion, total, final = np.zeros((B, 3)), np.zeros((B, 3)), np.zeros((B, 3))
         norm = np.zeros(B)
@@ -157,7 +159,7 @@ class Rk4Engine(EngineBase):
             q0 = np.array([p.q0 for p in plans])
             q_samples = np.zeros((B, ns, 3)) if record else np.zeros((1, 1, 3))
             kernel.integrate(
-                params, q0, offsets, length, table, node_step, p_cmd, self.sample_period_s, stride,
+                params, q0, lengths, table, node_step, p_cmd, self.sample_period_s, stride,
                 self.equations == "printed", motion, total, final, norm, diverged, record,
                 q_samples,
             )  # fmt: skip
@@ -173,7 +175,7 @@ class Rk4Engine(EngineBase):
         y_samples = np.zeros((B, ns, 12)) if record else np.zeros((1, 1, 12))
         u_samples = np.zeros((B, ns, 3)) if record else np.zeros((1, 1, 3))
         kernel_two_inertia.integrate(
-            params, y0, offsets, start, length, table, node_step, p_cmd, self.sample_period_s,
+            params, y0, starts, lengths, table, node_step, p_cmd, self.sample_period_s,
             stride, choices.RK4_SUBSTEPS_MAX, motion, total, final, norm, diverged, peak_torque,
             saturated, peak_speed, switches, record, y_samples, u_samples,
         )  # fmt: skip

@@ -55,10 +55,12 @@ class Drive(Protocol):
         """One line for output headers."""
         ...
 
-    def linearisation(self, arm: ArmParameters, q_cmd: ArrayLike) -> tuple[Array, ...]:
-        """(q* [rad], M, C, K) of the arm with this drive at rest under the held command ``q_cmd``.
+    def linearisation(self, arm: ArmParameters, q_cmd: ArrayLike) -> tuple[Array, Array, Array]:
+        """(M, C, K) of the arm with this drive linearised at rest under the held command.
 
-        For the step-size and modal checks of the engines (:mod:`agrosim.physics.modes`).
+        M δẍ + C δẋ + K δx = 0 in the drive's coordinates (the links' δq; for a two-inertia drive
+        (δq, δθ)), for the step-size and modal checks of the engines
+        (:func:`agrosim.physics.modes.quadratic_modes` gives the modes).
         """
         ...
 
@@ -104,10 +106,13 @@ class PaperDrive:
             f"{self.damping_nms_per_rad[0]:.6g} N·m·s/rad, damper {self.damper}"
         )
 
-    def linearisation(self, arm: ArmParameters, q_cmd: ArrayLike) -> tuple[Array, ...]:  # noqa: D102
+    def linearisation(  # noqa: D102
+        self, arm: ArmParameters, q_cmd: ArrayLike
+    ) -> tuple[Array, Array, Array]:
         from agrosim.physics.modes import paper_drive_matrices
 
-        return paper_drive_matrices(arm, q_cmd, self.k, self.c, self.damper)
+        _, M, C, K = paper_drive_matrices(arm, q_cmd, self.k, self.c, self.damper)
+        return M, C, K
 
 
 def drive_torque(

@@ -179,7 +179,8 @@ class TwoInertiaDrive:
 
         The rotor's own modes with its link held: for stiff motor loops (B → 0, K_p → ∞) the
         fastest of the linearised arm, so they bound a fixed integration step (RK4 is stable up
-        to |λ h| ≈ 2.785 on the real axis).
+        to |λ h| ≈ 2.785 on the real axis). An estimate: the coupled arm's fastest mode is a
+        little faster (the preset at variant III's start: 185/s against 172/s).
         """
         B, C, K = self.B, self.kd + self.c_t, self.kp + self.k
         disc = C * C - 4 * B * K
@@ -202,23 +203,23 @@ class TwoInertiaDrive:
             f"{_fmt(self.motor_kp_nm_per_rad)} N·m/rad, τ_max {_fmt(self.torque_limit_nm)} N·m"
         )
 
-    def linearisation(self, arm: ArmParameters, q_cmd: ArrayLike) -> tuple[Array, ...]:
-        """Rest equilibrium and (M, C, K) of the drive linearised at the held command ``q_cmd``.
+    def linearisation(self, arm: ArmParameters, q_cmd: ArrayLike) -> tuple[Array, Array, Array]:
+        """(M6, C6, K6) of the arm and drives linearised at rest, in (δq, δθ), command held.
 
         Delegates to ``agrosim.physics.modes.two_inertia_matrices`` (the modal map, written
-        beside the paper drive's :func:`~agrosim.physics.modes.paper_drive_matrices`).
+        beside the paper drive's :func:`~agrosim.physics.modes.paper_drive_matrices`), which
+        returns (q*, θ*, M6, C6, K6).
 
         Raises:
-            NotImplementedError: that function is not part of this version.
+            NotImplementedError: that function is not part of this version of agrosim.
         """
         from agrosim.physics import modes
 
         matrices = getattr(modes, "two_inertia_matrices", None)
         if matrices is None:
             raise NotImplementedError("the two-inertia drive's modes are not in this version")
-        return matrices(  # type: ignore[no-any-return,unused-ignore]
-            arm, q_cmd, self.B, self.k, self.c_t, self.c_b, self.kp, self.kd
-        )
+        _, _, M, C, K = matrices(arm, q_cmd, self.B, self.k, self.c_t, self.c_b, self.kp, self.kd)
+        return M, C, K
 
 
 def _fmt(values: Triple) -> str:
