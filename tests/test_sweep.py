@@ -120,3 +120,15 @@ def test_grid_file(tmp_path):
 def test_bad_grids(kwargs, needle):
     with pytest.raises(ScenarioError, match=needle):
         SweepGrid(**kwargs).cases()
+
+
+def test_grid_file_names_a_drive(tmp_path):
+    from agrosim.physics.two_inertia import TwoInertiaDrive
+
+    f = tmp_path / "g.toml"
+    f.write_text(
+        'vmax_mps = [3.0]\namax_ratio = 5.0\ndrive = "servo_harmonic"\nprofile = "scurve"\n'
+    )
+    g = load_grid(f)
+    assert isinstance(g.drive, TwoInertiaDrive)
+    assert all(s.drive == g.drive and s.profile == "scurve" for s in g.cases())
