@@ -83,6 +83,13 @@ def terms_scalar(p, q1, q2, q3, w1, w2, w3, printed):
         g2 = (0.5 * m2 * l2 * c2 + m3 * (0.5 * l3 * c23 + l2 * c2)) * g
         g3 = 0.5 * m3 * l3 * c23 * g
         return d111, d222, d332, d333, h1, h2, h3, g2, g3
+    return terms_derived(p, s2, c2, s3, c3, s23, c23, w1, w2, w3)
+
+
+@numba.njit(cache=True, inline="always")
+def terms_derived(p, s2, c2, s3, c3, s23, c23, w1, w2, w3):
+    """M11, M22, M23, M33, h1, h2, h3, G2, G3 of the derived equations, from the state's trig."""
+    m2, m3, l2, g = p[M2], p[M3], p[L2], p[G]
     r2, r3 = p[R2], p[R3]
     rho = l2 * c2 + r3 * c23
     m11 = (

@@ -1,21 +1,23 @@
 """Compiled kernel of the batched engine for two-inertia drives: switch-aware RK4, in scalars.
 
 The equations are :mod:`agrosim.physics.two_inertia`'s (12 states: q, θ, q̇, θ̇), the link terms
-:mod:`agrosim.engines.kernel`'s ``terms_scalar``. The clip τ_m = clip(u, ±τ_max) makes the
-right-hand side non-smooth where a motor torque reaches its limit; stepping across such a kink
-costs RK4 its order (O(h²) instead of O(h⁴)). So the clip is *frozen* over each step (per joint
-mode 0: τ_m = u; ±1: τ_m = ±τ_max): after a trial step the unclipped torques are checked, and if
-a joint's mode would change, the switch time is found by the Illinois variant of regula falsi
-(Dowell & Jarratt, BIT 11, 1971) on φ(τ) = u_i(t + τ, RK4 sub-step of length τ) ∓ τ_max_i, to
-|φ| < :data:`SWITCH_TOLERANCE_NM`; the step is split there and the mode flipped. Every sub-step
-integrates a smooth right-hand side, so the scheme keeps RK4's fourth order.
+:mod:`agrosim.engines.kernel`'s ``terms_derived`` (the verified derivation). The clip
+τ_m = clip(u, ±τ_max) makes the right-hand side non-smooth where a motor torque reaches its
+limit; stepping across such a kink costs RK4 its order (O(h²) instead of O(h⁴)). So the clip is
+*frozen* over each step (per joint mode 0: τ_m = u; ±1: τ_m = ±τ_max): after a trial step the
+unclipped torques are checked, and if a joint's mode would change, the switch time is found by
+the Illinois variant of regula falsi (Dowell & Jarratt, BIT 11, 1971) on
+φ(τ) = u_i(t + τ, RK4 sub-step of length τ) ∓ τ_max_i, to |φ| < :data:`SWITCH_TOLERANCE_NM`; the
+step is split there and the mode flipped. Every sub-step integrates a smooth right-hand side, so
+the scheme keeps RK4's fourth order.
 
 The command inside a step comes from its step table (start⁺, middle, end⁻ of the interval, the
-profile's breakpoints being nodes): exact at a full step's stages, and at a sub-step's stages the
+profile's breakpoints being nodes): exact at a whole step's stages, and at a sub-step's stages the
 quadratic through those three values (error O(h³) of the command on the few sub-steps at
 switches, so the global error stays O(h⁴)). This is the same mechanism that makes the engine
 exact at the profile's breakpoints: a step never straddles a point where the right-hand side is
-not smooth, known in advance (breakpoints) or located (switches).
+not smooth, known in advance (breakpoints) or located (switches). Whole steps are inlined; the
+rare sub-steps are calls, which keeps the compiled kernel small (numba compiles it once, cached).
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ import math
 import numba
 import numpy as np
 
-from agrosim.engines.kernel import record_errors, terms_scalar
+from agrosim.engines.kernel import record_errors, terms_derived
 
 # Layout of one case's parameter row: the arm's 15 entries of kernel.py first, then the drive.
 ARM_PARAMS = 15
@@ -65,8 +67,10 @@ def _joint(p, y, c, mode, i, out):
 @numba.njit(cache=True, inline="always")
 def _rhs(p, y, c, mode, out):
     """Ẏ of the 12 states with the clip frozen at ``mode`` (3 ints)."""
-    m11, m22, m23, m33, h1, h2, h3, g2, g3 = terms_scalar(
-        p, y[0], y[1], y[2], y[6], y[7], y[8], False
+    s2, c2, s3, c3 = math.sin(y[1]), math.cos(y[1]), math.sin(y[2]), math.cos(y[2])
+    s23, c23 = math.sin(y[1] + y[2]), math.cos(y[1] + y[2])
+    m11, m22, m23, m33, h1, h2, h3, g2, g3 = terms_derived(
+        p, s2, c2, s3, c3, s23, c23, y[6], y[7], y[8]
     )
     f0 = _joint(p, y, c, mode, 0, out) - h1
     f1 = _joint(p, y, c, mode, 1, out) - h2 - g2
@@ -88,40 +92,56 @@ def _interp(tab, H, tau, out):
         out[j] = l0 * tab[0, j] + lm * tab[1, j] + l1 * tab[2, j]
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
+def _rhs_call(p, y, c, mode, out):
+    """:func:`_rhs` as a call, for the rare sub-steps at switches (keeps the kernel small)."""
+    _rhs(p, y, c, mode, out)
+
+
+@numba.njit(cache=True)
 def _rk4(p, y, tab, H, ta, tb, mode, out, work):
-    """One RK4 sub-step from τ_a to τ_b inside an interval of length H, clip frozen."""
-    if ta == 0.0 and tb == H:  # a whole step: the table's own stage values
-        _rk4_stages(p, y, tab[0], tab[1], tab[2], tb - ta, mode, out, work)
-    else:
-        c0, cm, c1 = work[5, :9], work[6, :9], work[7, :9]
-        _interp(tab, H, ta, c0)
-        _interp(tab, H, 0.5 * (ta + tb), cm)
-        _interp(tab, H, tb, c1)
-        _rk4_stages(p, y, c0, cm, c1, tb - ta, mode, out, work)
+    """One RK4 sub-step from τ_a to τ_b inside an interval of length H, clip frozen.
 
-
-@numba.njit(cache=True, inline="always")
-def _rk4_stages(p, y, c0, cm, c1, h, mode, out, work):
-    """Classic RK4 over h with the command rows at the start, the middle and the end."""
-    _rk4_buffers(p, y, c0, cm, c1, h, mode, out, work[0], work[1], work[2], work[3], work[4])
-
-
-@numba.njit(cache=True, inline="always")
-def _rk4_buffers(p, y, c0, cm, c1, h, mode, out, k1, k2, k3, k4, ys):
-    """:func:`_rk4_stages` with its stage buffers given one by one."""
-    _rhs(p, y, c0, mode, k1)
+    For the clip's switches only (the switch search and the split steps); the whole steps of
+    the main loop are :func:`_rk4_whole`, inlined. The command at the sub-step's stages is the
+    quadratic through the interval's three table rows.
+    """
+    k1, k2, k3, k4, ys = work[0], work[1], work[2], work[3], work[4]
+    c0, cm, c1 = work[5, :9], work[6, :9], work[7, :9]
+    _interp(tab, H, ta, c0)
+    _interp(tab, H, 0.5 * (ta + tb), cm)
+    _interp(tab, H, tb, c1)
+    h = tb - ta
+    _rhs_call(p, y, c0, mode, k1)
     for j in range(12):
         ys[j] = y[j] + 0.5 * h * k1[j]
-    _rhs(p, ys, cm, mode, k2)
+    _rhs_call(p, ys, cm, mode, k2)
     for j in range(12):
         ys[j] = y[j] + 0.5 * h * k2[j]
-    _rhs(p, ys, cm, mode, k3)
+    _rhs_call(p, ys, cm, mode, k3)
     for j in range(12):
         ys[j] = y[j] + h * k3[j]
-    _rhs(p, ys, c1, mode, k4)
+    _rhs_call(p, ys, c1, mode, k4)
     for j in range(12):
         out[j] = y[j] + h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+
+
+@numba.njit(cache=True, inline="always")
+def _rk4_whole(p, y, tab, H, mode, out, k1, k2, k3, k4, ys):
+    """One whole step over an interval with the table's own stage values (the common case)."""
+    c0, cm, c1 = tab[0], tab[1], tab[2]
+    _rhs(p, y, c0, mode, k1)
+    for j in range(12):
+        ys[j] = y[j] + 0.5 * H * k1[j]
+    _rhs(p, ys, cm, mode, k2)
+    for j in range(12):
+        ys[j] = y[j] + 0.5 * H * k2[j]
+    _rhs(p, ys, cm, mode, k3)
+    for j in range(12):
+        ys[j] = y[j] + H * k3[j]
+    _rhs(p, ys, c1, mode, k4)
+    for j in range(12):
+        out[j] = y[j] + H / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 
 
 @numba.njit(cache=True, inline="always")
@@ -232,6 +252,7 @@ def integrate(
         y = y0[b].copy()
         trial = np.empty(12)
         work = np.empty((9, 12))
+        k1, k2, k3, k4, ys = np.empty(12), np.empty(12), np.empty(12), np.empty(12), np.empty(12)
         mode = np.zeros(3, dtype=np.int64)
         new = np.zeros(3, dtype=np.int64)
         last = min(nsample - 1, math.floor(p[T_END] / sample_period + 1e-9))
@@ -291,7 +312,10 @@ def integrate(
                 if nsub > max_substeps:
                     diverged[b] = CHATTER
                     break
-                _rk4(p, y, tab, H, ta, H, mode, trial, work)
+                if ta == 0.0:
+                    _rk4_whole(p, y, tab, H, mode, trial, k1, k2, k3, k4, ys)
+                else:
+                    _rk4(p, y, tab, H, ta, H, mode, trial, work)
                 changed = False
                 for i in range(3):
                     new[i] = _mode_after(p, mode, _torque(p, trial, tab[2], i), i)
