@@ -27,6 +27,7 @@ from agrosim.control.compensation import (
 from agrosim.model import ArmParameters
 from agrosim.scenario import Scenario
 from agrosim.scenario.path import Reference
+from agrosim.scenario.segments import ReferenceMotion
 
 Array = NDArray[np.float64]
 
@@ -42,7 +43,7 @@ class DriveCommand:
     """
 
     def __init__(
-        self, reference: Reference, scenario: Scenario, arm: ArmParameters, model_file: str
+        self, reference: ReferenceMotion, scenario: Scenario, arm: ArmParameters, model_file: str
     ) -> None:
         self.reference = reference
         self.scenario = scenario
@@ -123,9 +124,10 @@ class DriveCommand:
         Even rows are step boundaries, odd rows step midpoints: the RK4 stages of the batched
         analytic engine and the held controls of MuJoCo both read from this one grid. Without
         compensation the command depends only on the path, the IK branch and the geometry, so it
-        is cached on those: sweeps over drive stiffness, damping or payload build it once.
+        is cached on those: sweeps over drive stiffness, damping or payload build it once (for
+        a line; other motions cache per command).
         """
-        if self.scenario.compensation == "none":
+        if self.scenario.compensation == "none" and isinstance(self.reference, Reference):
             return _reference_half_steps(
                 self.reference, self.arm.geometry(), float(timestep_s), int(nstep)
             )
@@ -155,7 +157,10 @@ def clear_cache() -> None:
 
 
 def build_command(
-    scenario: Scenario, arm: ArmParameters, model_file: str, reference: Reference | None = None
+    scenario: Scenario,
+    arm: ArmParameters,
+    model_file: str,
+    reference: ReferenceMotion | None = None,
 ) -> DriveCommand:
     """The drive command of ``scenario`` (along ``reference``, default its own motion)."""
     return DriveCommand(reference or scenario.motion, scenario, arm, model_file)

@@ -37,7 +37,7 @@ from scipy.interpolate import CubicHermiteSpline, CubicSpline
 from agrosim.model import ArmParameters
 from agrosim.model.pinocchio import load_pinocchio
 from agrosim.scenario import Scenario
-from agrosim.scenario.path import Reference
+from agrosim.scenario.segments import ReferenceMotion
 
 Array = NDArray[np.float64]
 TorqueFunction = Callable[[Array, Array, Array], Array]
@@ -91,7 +91,7 @@ class PiecewiseTorque:
     Built once: the nodes of each piece depend only on the piece, never on the times asked for.
     """
 
-    def __init__(self, reference: Reference, arm: ArmParameters, f: TorqueFunction) -> None:
+    def __init__(self, reference: ReferenceMotion, arm: ArmParameters, f: TorqueFunction) -> None:
         self._edges = (0.0, *reference.breakpoints_s)
         rest = reference.at(arm, np.array([-1.0, self._edges[-1] + 1.0]))
         self._before, self._after = f(rest[1], rest[2], rest[3])
@@ -110,11 +110,17 @@ class PiecewiseTorque:
         val, der = np.empty((flat.size, 3)), np.zeros((flat.size, 3))
         val[flat < 0] = self._before
         val[flat > self._edges[-1]] = self._after
-        for i, (lo, hi) in enumerate(itertools.pairwise(self._edges)):
-            last = i == len(self._pieces) - 1
-            sel = (flat >= lo) & ((flat <= hi) if last else (flat < hi))
-            if sel.any():
-                val[sel], der[sel] = self._pieces[i](flat[sel]), self._pieces[i](flat[sel], 1)
+        inside = np.flatnonzero((flat >= 0) & (flat <= self._edges[-1]))
+        # Piece i holds [edge_i, edge_i+1); the last one its end too. Group the times by piece
+        # (one sort), so that a motion of many pieces costs O(n log n), not O(n × pieces).
+        piece = np.clip(
+            np.searchsorted(self._edges, flat[inside], side="right") - 1, 0, len(self._pieces) - 1
+        )
+        order = np.argsort(piece, kind="stable")
+        bounds = np.searchsorted(piece[order], np.arange(len(self._pieces) + 1))
+        for i in np.flatnonzero(np.diff(bounds)):
+            sel = inside[order[bounds[i] : bounds[i + 1]]]
+            val[sel], der[sel] = self._pieces[i](flat[sel]), self._pieces[i](flat[sel], 1)
         return val.reshape((*t.shape, 3)), der.reshape((*t.shape, 3))
 
 
@@ -129,7 +135,7 @@ class RelativeFilter:
 
     def __init__(
         self,
-        reference: Reference,
+        reference: ReferenceMotion,
         arm: ArmParameters,
         model: pin.Model,
         k: Array,

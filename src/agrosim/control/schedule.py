@@ -32,9 +32,10 @@ from agrosim.model import ArmParameters
 from agrosim.physics.modes import Mode, paper_drive_modes
 from agrosim.scenario import Scenario
 from agrosim.scenario.path import Reference
+from agrosim.scenario.segments import ReferenceMotion
 
 
-def schedule_time_s(reference: Reference, pose: ShaperPose = DEFAULT_SHAPER_POSE) -> float:
+def schedule_time_s(reference: ReferenceMotion, pose: ShaperPose = DEFAULT_SHAPER_POSE) -> float:
     """When along ``reference`` the pose ``pose`` is reached [s].
 
     ``end``: T; ``start``: 0; ``mid-braking``: halfway between the start of braking (the last
@@ -52,7 +53,7 @@ def schedule_time_s(reference: Reference, pose: ShaperPose = DEFAULT_SHAPER_POSE
 
 
 def schedule_modes(
-    reference: Reference,
+    reference: ReferenceMotion,
     arm: ArmParameters,
     stiffness: ArrayLike,
     damping: ArrayLike,

@@ -56,8 +56,24 @@ class Rk4Engine(EngineBase):
         """Simulate one case; returns its time series."""
         plan = as_plan(case)
         run = self._run([plan], record=True)
-        t = run.t_samples
-        q = run.q_samples[0]
+        return self._result(plan, run.t_samples, run.q_samples[0])
+
+    def simulate_each(self, cases: Sequence[Case]) -> list[SimulationResult]:
+        """Simulate every case at once and return each one's time series (up to its own end).
+
+        The batch in time-series mode: one compiled call over the cores, like
+        :meth:`simulate_batch`, but keeping every sample (memory grows with cases × samples).
+        """
+        plans = [as_plan(c) for c in cases]
+        run = self._run(plans, record=True)
+        out = []
+        for plan, q in zip(plans, run.q_samples, strict=True):
+            n = math.floor(plan.end_time_s / self.sample_period_s + 1e-9) + 1
+            t, q = run.t_samples[:n], q[:n]
+            out.append(self._result(plan, t, q))
+        return out
+
+    def _result(self, plan: Plan, t: Array, q: Array) -> SimulationResult:
         q_cmd, _ = plan.command.sample(t)
         settings = {
             "method": "RK4",

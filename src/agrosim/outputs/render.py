@@ -57,20 +57,40 @@ class RenderSettings:
             raise AgrosimError(f"magnify = {self.magnify!r} is not allowed; it must be ≥ 1")
 
 
-def _camera():
+def _camera(commanded: NDArray[np.float64] | None = None):
+    """The free camera: on Table 1's workspace, or framing a longer commanded path and the arm."""
     import mujoco
 
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
     cam.lookat[:] = (0.15, 0.55, 0.75)  # the middle of Table 1's workspace
     cam.distance, cam.azimuth, cam.elevation = 3.6, -125.0, -18.0
+    if commanded is not None and len(commanded) > 2:
+        # The path's points, the base and the highest the elbow can be (2 m up): all in view.
+        pts = np.vstack([commanded, [[0.0, 0.0, 0.0], [0.0, 0.0, 2.0]]])
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        cam.lookat[:] = 0.5 * (lo + hi)
+        cam.distance = 1.4 * float(np.linalg.norm(hi - lo)) + 0.8
     return cam
 
 
 def shown_angles(plan: Plan, r: SimulationResult, magnify: float) -> NDArray[np.float64]:
-    """Joint angles to draw: the IK reference plus ``magnify`` × the drives' deflection [rad]."""
-    _, q_ref, _, _ = r.scenario.reference(plan.nominal, r.t)
+    """Joint angles to draw: the reference plus ``magnify`` × the drives' deflection [rad]."""
+    _, q_ref, _, _ = plan.reference.at(plan.nominal, r.t)
     return q_ref + magnify * (r.q - q_ref)
+
+
+def commanded_polyline(plan: Plan, r: SimulationResult) -> NDArray[np.float64]:
+    """The commanded path of P as a polyline (≤ :data:`MAX_TRACE_SEGMENTS` + 1 points) [m].
+
+    A straight line is its two ends; any other reference (a pick cycle) is sampled.
+    """
+    from agrosim.scenario.path import Reference
+
+    if isinstance(plan.reference, Reference):
+        return np.array([plan.path.start_m, plan.path.end_m], dtype=float)
+    idx = np.unique(np.linspace(0, r.t.size - 1, MAX_TRACE_SEGMENTS + 1).astype(int))
+    return r.p_cmd[idx]
 
 
 def scene_model(plan: Plan) -> Any:
@@ -108,9 +128,9 @@ def frames(
     q_show = shown_angles(plan, r, settings.magnify)
     p_show = forward(arm, q_show)
     dist_mm = 1e3 * np.linalg.norm(r.error, axis=1)
-    start, end = np.asarray(r.scenario.start_m), np.asarray(r.scenario.end_m)
+    commanded = commanded_polyline(plan, r)
     n_frames = int(np.floor(r.t[-1] * settings.fps + 1e-9)) + 1
-    cam = _camera()
+    cam = _camera(commanded)
     font = _font(max(12, settings.height // 30))
     with mujoco.Renderer(m, settings.height, settings.width, max_geom=2000) as renderer:
         for f in range(n_frames):
@@ -120,7 +140,8 @@ def frames(
             renderer.update_scene(d, cam)
             scn = renderer.scene
             if settings.draw_path:
-                add_segment(scn, start, end, 0.012, LINE_RGBA)
+                for a, b in itertools.pairwise(commanded):
+                    add_segment(scn, a, b, 0.012, LINE_RGBA)
                 idx = np.unique(np.linspace(0, i, min(i, MAX_TRACE_SEGMENTS) + 1).astype(int))
                 for a, b in itertools.pairwise(idx):
                     add_segment(scn, p_show[a], p_show[b], 0.008, TRACE_RGBA)

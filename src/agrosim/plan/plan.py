@@ -26,6 +26,7 @@ from agrosim.model.files import resolve
 from agrosim.physics.equilibrium import static_equilibrium
 from agrosim.scenario import LinePath, Scenario
 from agrosim.scenario.path import Reference
+from agrosim.scenario.segments import ReferenceMotion
 
 Array = NDArray[np.float64]
 
@@ -36,9 +37,10 @@ class Plan:
 
     scenario: Scenario
     """What is simulated."""
-    reference: Reference
+    reference: ReferenceMotion
     """The commanded motion: the scenario's line and IK branch, its time law shaped by
-    :attr:`shaper` if there is one."""
+    :attr:`shaper` if there is one; or a motion given to :func:`build_plan` (a pick cycle's
+    :class:`~agrosim.scenario.segments.PiecewiseReference`)."""
     model_file: Path
     """The arm's MJCF file."""
     nominal: ArmParameters
@@ -58,7 +60,9 @@ class Plan:
 
     @property
     def path(self) -> LinePath:
-        """The commanded straight line and its speed profile."""
+        """The commanded straight line and its speed profile (a line reference's only)."""
+        if not isinstance(self.reference, Reference):
+            raise TypeError("this plan's reference is not one straight line")
         return self.reference.path
 
     @property
@@ -73,7 +77,7 @@ class Plan:
 
     def p_cmd(self, t: Array) -> Array:
         """The commanded point P at times ``t`` [s], ``t.shape + (3,)`` [m]."""
-        return self.path.evaluate(t)[0]
+        return self.reference.p_cmd(t)
 
     def drive_settings(self) -> dict[str, Any]:
         """The plant's drive, the compensation and the payload, for a result's settings."""
@@ -95,8 +99,14 @@ class Plan:
         return out
 
 
-def build_plan(scenario: Scenario, model: str | Path | None = None) -> Plan:
+def build_plan(
+    scenario: Scenario, model: str | Path | None = None, reference: ReferenceMotion | None = None
+) -> Plan:
     """Check ``scenario`` against the arm of ``model`` and build its plan.
+
+    With ``reference`` the plan follows that motion instead of the scenario's line (which is then
+    neither checked nor shaped: whoever built the motion checked it); the scenario gives the
+    drive, the compensation, the payload, the initial state and the tail.
 
     Raises:
         ScenarioError: the scenario's shaper cannot be designed (no oscillating mode).
@@ -106,10 +116,13 @@ def build_plan(scenario: Scenario, model: str | Path | None = None) -> Plan:
     """
     model_file = resolve(model)
     nominal = load_parameters(model_file)
-    scenario.check(nominal)
+    if reference is None:
+        scenario.check(nominal)
     arm = nominal.with_payload(scenario.payload_kg) if scenario.payload_kg else nominal
     k, c = effective_drive(scenario, nominal)
-    reference, shaper = scenario_shaping(scenario, nominal)
+    shaper: Shaper | None = None
+    if reference is None:
+        reference, shaper = scenario_shaping(scenario, nominal)
     command = build_command(scenario, nominal, str(model_file.resolve()), reference)
     rest = command.at_rest()
     q0 = static_equilibrium(arm, rest, k) if scenario.initial == "equilibrium" else rest

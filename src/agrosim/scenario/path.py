@@ -387,3 +387,7 @@ class Reference:
         p, v, a = self.path.evaluate(t)
         q, qd, qdd = joint_motion(arm, p, v, a, self.branch)
         return p, q, qd, qdd
+
+    def p_cmd(self, t: ArrayLike) -> NDArray[np.float64]:
+        """The commanded point P at times ``t`` [s], ``t.shape + (3,)`` [m]."""
+        return self.path.evaluate(t)[0]

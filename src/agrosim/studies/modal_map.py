@@ -20,7 +20,7 @@ from agrosim.model import ArmParameters
 from agrosim.physics.kinematics import inverse
 from agrosim.physics.modes import Mode, ModeTable, modes_at, shape_summary
 from agrosim.scenario.checks import SINGULAR_MARGIN_M
-from agrosim.scenario.path import Reference
+from agrosim.scenario.segments import ReferenceMotion
 
 Array = NDArray[np.float64]
 
@@ -38,7 +38,7 @@ class PathModes:
 
 
 def modes_along(
-    reference: Reference,
+    reference: ReferenceMotion,
     arm: ArmParameters,
     stiffness: ArrayLike,
     damping: ArrayLike,
