@@ -301,3 +301,47 @@ MODES_ALONG_SAMPLES = 11
 """Poses along a path at which ``agrosim modes --path`` linearises the arm."""
 MODAL_MAP_STEP_M = 0.05
 """Grid spacing of the workspace map of the lowest natural frequency [m]."""
+
+# --- Pick cycles ---------------------------------------------------------------------------------
+
+CYCLE_PHASES = ("move", "dwell", "return")
+"""The ``phase`` column of a cycle's ``timeseries.csv``: moving towards a fruit (the approach line
+included), dwelling at it (waiting until settled included), returning to the home point."""
+PLANNERS = ("agrosim", "baseline")
+"""The two cycle planners: agrosim's compliance-aware one, and the compliance-unaware baseline
+(time-optimal jerk-limited motion, then waiting until the arm settles)."""
+CYCLE_LIMITS_VARIANT = "III"
+"""The Table 1 variant whose largest joint acceleration and jerk are a task's default limits."""
+CYCLE_LIMITS_PROFILE: ProfileName = "sine"
+"""The profile that variant is read with for those defaults: the sin² ramps, whose jerk is
+finite (the trapezoid's acceleration jumps, so its jerk is unbounded)."""
+CYCLE_LIMITS_SAMPLES = 4001
+"""Samples per smooth piece of that path at which its joint acceleration and jerk are taken."""
+CYCLE_JERK_STEP_S = 1e-6
+"""Step of the central difference of θ̈ that gives that path's joint jerk [s]."""
+CYCLE_TAIL_S = 0.01
+"""Time simulated after a cycle ends at rest at home [s]."""
+SETTLE_HORIZON_S = 2.0
+"""Longest wait for the arm to settle within tolerance that the planners simulate [s]."""
+CYCLE_ENGINE_AGREEMENT = 0.05
+"""Largest relative gap between MuJoCo's and the analytic engine's error maxima of a window
+(dwell, approach line) for the two to agree [1] (below :data:`ENGINE_AGREEMENT_M` the gap is
+compared with that instead: the engines' stated pointwise agreement)."""
+CANOPY_SEED = 17
+"""Seed of the canopy-like fruit positions of the pick-cycle benchmark."""
+CANOPY_FRUITS = 50
+"""Fruits in the benchmark's canopy."""
+CANOPY_CLUSTERS = 12
+"""Clusters (fruiting branches) the benchmark's fruits hang in."""
+CANOPY_WALL_M = ((-0.6, 0.6), (1.05, 1.35), (0.7, 1.6))
+"""The fruiting wall the clusters' centres are drawn in, uniformly: x, y, z ranges [m] — a
+trellised row about 1.2 m in front of the arm's base, 0.7 to 1.6 m high."""
+CANOPY_SPREAD_M = (0.06, 0.03, 0.06)
+"""Standard deviation of a fruit's offset from its cluster's centre along x, y, z [m] (the
+fruit stays inside the wall)."""
+CYCLE_HOME_M = (0.6, 0.4, 0.6)
+"""The home (drop) point of the benchmark's and the example's cycles [m]: low, to the side."""
+CYCLE_DWELL_S = 0.25
+"""Dwell at each fruit of the benchmark's cycles [s] (grasp and detach)."""
+CYCLE_APPROACH_M = 0.05
+"""Length of the straight approach line of the benchmark's cycles [m]."""

@@ -42,6 +42,36 @@ def check_path(arm: ArmParameters, scenario: Scenario) -> None:
     _check_path(arm.geometry(), scenario.path)
 
 
+def check_line(arm: ArmParameters, path: LinePath) -> None:
+    """Raise :class:`WorkspaceError` if IK cannot follow ``path`` (any straight line) everywhere."""
+    _check_path(arm.geometry(), path)
+
+
+def check_point(arm: ArmParameters, p: tuple[float, float, float]) -> None:
+    """Raise :class:`WorkspaceError` unless P can be held at ``p`` with the path margins.
+
+    Reachable, at least :data:`SINGULAR_MARGIN_M` from the base axis and from the stretched and
+    folded boundaries (where J is singular).
+    """
+    pt = np.asarray(p, dtype=float)
+    check_reachable(arm, pt)
+    axis = float(np.hypot(pt[0], pt[1]))
+    if axis < SINGULAR_MARGIN_M:
+        raise WorkspaceError(
+            f"point {format_point(pt)} m is {axis:.3g} m from the base axis, where θ1 is "
+            f"undefined; keep it at least {SINGULAR_MARGIN_M:g} m away"
+        )
+    r = float(np.hypot(axis, pt[2] - arm.lambda1))
+    inner, outer = abs(arm.l2 - arm.l3), arm.l2 + arm.l3
+    if outer - r < SINGULAR_MARGIN_M or (inner > 0 and r - inner < SINGULAR_MARGIN_M):
+        pose = "stretched" if outer - r < SINGULAR_MARGIN_M else "folded"
+        raise WorkspaceError(
+            f"point {format_point(pt)} m is {r:.6g} m from the shoulder, a singular pose (arm "
+            f"{pose}); keep that distance between {inner + SINGULAR_MARGIN_M:g} and "
+            f"{outer - SINGULAR_MARGIN_M:g} m"
+        )
+
+
 @functools.lru_cache(maxsize=1024)
 def _check_path(arm: ArmParameters, path: LinePath) -> None:
     start, end = np.asarray(path.start_m), np.asarray(path.end_m)
