@@ -562,6 +562,119 @@ def cmd_modes(a: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_cycle(a: argparse.Namespace) -> int:
+    """Plan a pick cycle with both planners, check both on MuJoCo and the analytic model."""
+    from tqdm import tqdm
+
+    from agrosim.outputs.files import check_output_dir
+    from agrosim.scenario import Scenario
+    from agrosim.scenario.task import load_task
+
+    check_output_dir(a.out)
+    task = load_task(a.task)
+    render = None
+    given = [f"--{k}" for k in ("magnify", "width", "height", "fps") if getattr(a, k) is not None]
+    if given and not a.render:
+        raise AgrosimError(f"{', '.join(given)} apply to --render; add --render or drop them")
+    if a.render:
+        from agrosim.outputs.render import RenderSettings
+
+        defaults = RenderSettings()
+        render = RenderSettings(
+            *(
+                getattr(a, k) if getattr(a, k) is not None else getattr(defaults, k)
+                for k in ("width", "height", "fps", "magnify")
+            )
+        )
+    from agrosim.outputs.cycle_report import write_cycle
+    from agrosim.studies.cycle import CHECK_ENGINES, run_cycle
+    from agrosim.studies.cycle_planners import AgrosimOptions
+
+    options = AgrosimOptions(
+        shaper=a.shaper or choices.DEFAULT_SHAPER,
+        line_entry=not a.no_line_entry,
+        blend_home=not a.no_blend,
+    )
+    drive = Scenario(damper=a.damper) if a.damper else Scenario()
+    stages = 3 + 2 * len(CHECK_ENGINES) + 1
+    with tqdm(total=stages, desc="cycle", disable=a.quiet, unit="stage") as bar:
+
+        def stage(name: str) -> None:
+            if bar.n or name != "checking the task":
+                bar.update()
+            bar.set_postfix_str(name)
+
+        study = run_cycle(task, drive, a.model, options, stage)
+        stage("writing the files")
+        summary, names = write_cycle(a.out, study, render)
+        bar.update()
+    print(format_cycle(summary))
+    print(
+        f"took {summary['elapsed_s']:.1f} s; wrote {Path(a.out) / names[0]}, "
+        + ", ".join(names[1:])
+    )
+    return 0
+
+
+def format_cycle(s: dict[str, Any]) -> str:
+    """What ``agrosim cycle`` prints: both cycle times, the ratio, every fruit, the checks."""
+    t = s["task"]
+    lim = t["limits"]
+    lines = [
+        f"pick cycle · {len(t['fruits_m'])} fruits · tolerance {1e3 * t['tolerance_m']:g} mm · "
+        f"dwell {t['dwell_s']:g} s · approach line {t['approach_m']:g} m · branch {t['branch']}",
+        "joint limits: speed "
+        + _format_vector(lim["joint_speed_rad_per_s"], 4)
+        + " rad/s, acceleration "
+        + _format_vector(lim["joint_acceleration_rad_per_s2"], 4)
+        + " rad/s², jerk "
+        + _format_vector(lim["joint_jerk_rad_per_s3"], 4)
+        + " rad/s³"
+        + (f" (defaults: {s['limits_default_from']})" if t["default_limits"] else ""),
+    ]
+    for name in ("agrosim", "baseline"):
+        p = s[name]
+        lines.append(
+            f"{name:<8s} ({p['compensation']} command): cycle {p['cycle_time_s']:.3f} s, "
+            f"{p['time_per_fruit_s']:.3f} s per fruit"
+        )
+    lines.append(
+        f"agrosim's cycle is {100 * s['shorter_than_baseline']:.1f} % shorter than the baseline's"
+    )
+    lines.append(
+        "planned in "
+        + ", ".join(
+            f"{s[n]['planning_time_s']:.2f} s ({s[n]['planning_time_per_fruit_s']:.3f} s per "
+            f"fruit) by {n}"
+            for n in ("agrosim", "baseline")
+        )
+    )
+    head = (
+        f"{'fruit':>5} {'move':>7} {'settle':>7} {'return':>7}   "
+        f"{'max ‖Δp‖ dwell, MuJoCo / analytic [mm]':>38}   baseline: "
+        f"{'move':>6} {'settle':>7} {'return':>7} {'dwell [mm]':>10}"
+    )
+    lines += ["times in s", head]
+    for f in s["fruits"]:
+        b = f["baseline"]
+        d, bd = f["max_error_dwell_m"], b["max_error_dwell_m"]
+        lines.append(
+            f"{f['fruit']:>5} {f['move_time_s']:7.3f} {f['settle_time_s']:7.3f} "
+            f"{f['return_time_s']:7.3f}   {1e3 * d['mujoco']:18.6f} / {1e3 * d['analytic']:.6f}"
+            f"   baseline: {b['move_time_s']:6.3f} {b['settle_time_s']:7.3f} "
+            f"{b['return_time_s']:7.3f} {1e3 * bd['mujoco']:10.4f}"
+        )
+    for name in ("agrosim", "baseline"):
+        p = s[name]
+        met = ", ".join(f"{e} {'yes' if ok else 'NO'}" for e, ok in p["tolerance_met"].items())
+        lines.append(
+            f"{name}: every dwell and approach line within tolerance — {met}; engines agree: "
+            f"{'yes' if p['engines_agree'] else 'NO'} (largest gap "
+            f"{1e6 * p['largest_engine_gap_m']:.3g} µm)"
+        )
+    return "\n".join(lines)
+
+
 def format_table(summary: dict[str, Any]) -> str:
     """The short table of max errors that ``simulate`` prints, in [mm]."""
     import numpy as np
@@ -697,6 +810,32 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", help="write modes.json and workspace_map.png")
     p.set_defaults(func=cmd_modes)
 
+    p = sub.add_parser(
+        "cycle", help="pick cycle: agrosim's compliance-aware plan against a time-optimal baseline"
+    )
+    p.add_argument(
+        "--task", metavar="FILE.toml", required=True, help="task file ([task], [limits])"
+    )
+    p.add_argument("--out", metavar="DIR", required=True, help="write cycle.json, timeseries.csv")
+    _choice_flag(p, DAMPER)
+    p.add_argument(
+        "--shaper",
+        choices=choices.shaper_kinds(),
+        help="agrosim: input-shape every motion from rest to rest instead of entering lines at "
+        "speed and passing home (default: no shaping)",
+    )
+    p.add_argument(
+        "--no-line-entry", action="store_true", help="agrosim: enter approach lines from rest"
+    )
+    p.add_argument("--no-blend", action="store_true", help="agrosim: stop at home each time")
+    p.add_argument("--render", action="store_true", help="also render agrosim's cycle (MP4, GIF)")
+    p.add_argument("--magnify", type=float, help="render: draw the deflection ×N (default 1)")
+    p.add_argument("--width", type=int, help="render: frame width [px] (even; default 960)")
+    p.add_argument("--height", type=int, help="render: frame height [px] (even; default 540)")
+    p.add_argument("--fps", type=int, help="render: frames per simulated second (default 30)")
+    p.add_argument("--quiet", action="store_true", help="no progress display")
+    p.set_defaults(func=cmd_cycle)
+
     p = sub.add_parser("validate", help="audit the paper's equations with Pinocchio")
     p.add_argument(
         "--out",
@@ -712,7 +851,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``agrosim``; returns the exit code."""
     try:
         a = build_parser().parse_args(argv)
-        if a.command == "render" and not os.environ.get("MUJOCO_GL"):
+        rendering = a.command == "render" or (a.command == "cycle" and a.render)
+        if rendering and not os.environ.get("MUJOCO_GL"):
             # MuJoCo fixes its OpenGL backend when first imported, which has not happened yet:
             # pick a backend that works on this machine before anything imports it.
             from agrosim.outputs.gl import choose_backend
