@@ -1,0 +1,229 @@
+"""Pick-cycle benchmark: time per fruit of agrosim's planner against the baseline's, measured.
+
+Run: ``python benchmarks/pick_cycles.py [--fruits N] [--no-analytic]``.
+
+The task: :func:`agrosim.scenario.task.canopy_task` — 50 canopy-like fruit positions (seed
+``choices.CANOPY_SEED``: 12 clusters drawn in a fruiting wall 1.05–1.35 m in front of the arm,
+0.7–1.6 m high, fruit spread 6 cm around them; picked along the row), the home point
+``choices.CYCLE_HOME_M``, a dwell of ``choices.CYCLE_DWELL_S`` and an approach line of
+``choices.CYCLE_APPROACH_M`` at each fruit, the default joint limits — at the tolerances
+1, 2 and 5 mm (``choices.TOLERANCES_M``), for each drive: the paper's, and a two-inertia preset.
+
+For each case both planners plan the whole cycle (their wall time is the planning time), and
+both plans are simulated whole on MuJoCo, which judges them: the time per fruit is the cycle
+time over the number of fruits, printed with whether every dwell and approach line stayed within
+the tolerance on MuJoCo. At 2 mm the plans are also simulated on the adaptive analytic engine
+and every window's error compared with MuJoCo's. Then, at 2 mm, what each of agrosim's means is
+worth: without entering the approach line at speed, without passing home, input shaping (ZVD)
+with the static compensation instead of the feedforward, and the task without approach lines.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from agrosim import Scenario, choices
+from agrosim.engines import get
+from agrosim.scenario.task import canopy_task
+from agrosim.studies.cycle import engines_agree
+from agrosim.studies.cycle_plan import CyclePlan, window_maxima
+from agrosim.studies.cycle_planners import (
+    AgrosimOptions,
+    cycle_context,
+    plan_agrosim,
+    plan_baseline,
+)
+
+HEADLINE_TOLERANCE_M = 2e-3
+"""The tolerance of the target and of the analytic check [m]."""
+TARGET_SHORTER = 0.30
+"""The target: agrosim's cycle at least this much shorter than the baseline's at 2 mm [1]."""
+TARGET_PLANNING_S = 1.0
+"""The target: agrosim's planning time per fruit at most this [s]."""
+DRIVES = ("paper", "two-inertia preset")
+"""The drives of the benchmark, in its table's order."""
+NOT_RUN = {
+    "two-inertia preset": "not run: the two-inertia drive model is not in agrosim yet",
+}
+"""Drives the benchmark cannot run yet, with the reason printed in their rows."""
+
+
+@dataclass(frozen=True)
+class Row:
+    """One drive and tolerance: both planners' time per fruit and planning time."""
+
+    drive: str
+    tolerance_m: float
+    agrosim_s: float
+    baseline_s: float
+    agrosim_planning_s: float
+    baseline_planning_s: float
+    within: bool
+
+    @property
+    def ratio(self) -> float:
+        """agrosim's time per fruit over the baseline's."""
+        return self.agrosim_s / self.baseline_s
+
+
+def mujoco_within(plan: CyclePlan, mujoco: Any) -> tuple[bool, Any]:
+    """Whether every window of ``plan`` holds on MuJoCo, and the run."""
+    r = mujoco.simulate(plan.build())
+    return bool(np.all(window_maxima(r, plan.windows()) <= plan.task.tolerance_m)), r
+
+
+def run_case(tolerance_m: float, n: int, options: AgrosimOptions, approach_m: float, fast: Any):
+    task = canopy_task(tolerance_m, n=n, approach_m=approach_m)
+    ctx = cycle_context(task, Scenario())
+    t0 = time.perf_counter()
+    a = plan_agrosim(ctx, options, fast)
+    t1 = time.perf_counter()
+    b = plan_baseline(ctx, fast)
+    t2 = time.perf_counter()
+    return a, b, (t1 - t0) / n, (t2 - t1) / n
+
+
+@dataclass(frozen=True)
+class Mean:
+    """agrosim's planner with one of its means changed, at 2 mm on the paper drive."""
+
+    label: str
+    agrosim_s: float
+    baseline_s: float
+    replanned: int
+    within: bool
+
+
+MEANS = (
+    (
+        "entering the approach line from rest",
+        AgrosimOptions(line_entry=False),
+        choices.CYCLE_APPROACH_M,
+    ),
+    ("stopping at home", AgrosimOptions(blend_home=False), choices.CYCLE_APPROACH_M),
+    (
+        "static compensation + ZVD shaping instead of the feedforward",
+        AgrosimOptions(compensation="static", shaper="zvd"),
+        choices.CYCLE_APPROACH_M,
+    ),
+    ("the task without approach lines", AgrosimOptions(), 0.0),
+)
+"""(label, agrosim's options, approach line [m]) of each variation of agrosim's planner."""
+
+
+def means_table(means: list[Mean], n: int) -> str:
+    """The README's table of what each of agrosim's means is worth."""
+    lines = [
+        "| agrosim at 2 mm, paper drive | agrosim [s/fruit] | baseline [s/fruit] | "
+        "agrosim / baseline | fruits re-planned by the measured procedure | within tolerance on "
+        "MuJoCo |",
+        "|---|---|---|---|---|---|",
+    ]
+    for m in means:
+        lines.append(
+            f"| {m.label} | {m.agrosim_s:.3f} | {m.baseline_s:.3f} | "
+            f"{m.agrosim_s / m.baseline_s:.3f} | {m.replanned} of {n} | "
+            f"{'yes' if m.within else 'NO'} |"
+        )
+    return "\n".join(lines)
+
+
+def readme_table(rows: list[Row], n: int) -> str:
+    """The README's block: one row per drive and tolerance."""
+    lines = [
+        "| drive | tolerance | agrosim [s/fruit] | baseline [s/fruit] | agrosim / baseline | "
+        "planning, agrosim [s/fruit] | planning, baseline [s/fruit] | within tolerance on "
+        "MuJoCo |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for d in DRIVES:
+        if d in NOT_RUN:
+            lines.append(f"| {d} | 1, 2, 5 mm | {NOT_RUN[d]} | | | | | |")
+            continue
+        for r in (r for r in rows if r.drive == d):
+            lines.append(
+                f"| {r.drive} | {1e3 * r.tolerance_m:g} mm | {r.agrosim_s:.3f} | "
+                f"{r.baseline_s:.3f} | {r.ratio:.3f} ({100 * (1 - r.ratio):.1f} % shorter) | "
+                f"{r.agrosim_planning_s:.3f} | {r.baseline_planning_s:.3f} | "
+                f"{'both' if r.within else 'NO'} |"
+            )
+    lines.append(f"| {n} fruits, seed {choices.CANOPY_SEED} | | | | | | | |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--fruits", type=int, default=choices.CANOPY_FRUITS)
+    ap.add_argument("--no-analytic", action="store_true", help="skip the analytic check")
+    args = ap.parse_args()
+    n = args.fruits
+    fast, mujoco = get("analytic-rk4"), get("mujoco")
+    print(
+        f"pick cycles: {n} canopy fruits (seed {choices.CANOPY_SEED}), dwell "
+        f"{choices.CYCLE_DWELL_S:g} s, approach line {choices.CYCLE_APPROACH_M:g} m, home "
+        f"{choices.CYCLE_HOME_M} m; default joint limits"
+    )
+    rows: list[Row] = []
+    headline = None
+    for tol in choices.TOLERANCES_M:
+        a, b, pa, pb = run_case(tol, n, AgrosimOptions(), choices.CYCLE_APPROACH_M, fast)
+        ok_a, ra = mujoco_within(a, mujoco)
+        ok_b, rb = mujoco_within(b, mujoco)
+        row = Row("paper", tol, a.time_per_fruit_s, b.time_per_fruit_s, pa, pb, ok_a and ok_b)
+        rows.append(row)
+        print(
+            f"paper drive, {1e3 * tol:g} mm: agrosim {row.agrosim_s:.3f} s/fruit "
+            f"(planned in {pa:.3f} s/fruit), baseline {row.baseline_s:.3f} s/fruit (planned in "
+            f"{pb:.3f} s/fruit): ratio {row.ratio:.3f}, {100 * (1 - row.ratio):.1f} % shorter; "
+            f"within tolerance on MuJoCo: agrosim {ok_a}, baseline {ok_b}"
+        )
+        if tol == HEADLINE_TOLERANCE_M:
+            headline = (a, b, ra, rb)
+    for d in DRIVES:
+        if d in NOT_RUN:
+            print(f"{d}: {NOT_RUN[d]}")
+    assert headline is not None
+    a, b, ra, rb = headline
+    if not args.no_analytic:
+        analytic = get("analytic")
+        for plan, r_mj in ((a, ra), (b, rb)):
+            t0 = time.perf_counter()
+            r_an = analytic.simulate(plan.build())
+            w = plan.windows()
+            m_mj, m_an = window_maxima(r_mj, w), window_maxima(r_an, w)
+            agree = all(engines_agree(float(x), float(y)) for x, y in zip(m_mj, m_an, strict=True))
+            gap = float(np.max(np.abs(m_mj - m_an)))
+            print(
+                f"2 mm, {plan.planner}: analytic engine ({time.perf_counter() - t0:.0f} s) "
+                f"within tolerance {bool(np.all(m_an <= plan.task.tolerance_m))}, agrees with "
+                f"MuJoCo in every window {agree} (largest gap {1e6 * gap:.3g} µm)"
+            )
+    base = rows[[r.tolerance_m for r in rows].index(HEADLINE_TOLERANCE_M)]
+    means = [Mean("agrosim as planned", base.agrosim_s, base.baseline_s, 0, True)]
+    for label, options, approach in MEANS:
+        x, y, _, _ = run_case(HEADLINE_TOLERANCE_M, n, options, approach, fast)
+        ok, _ = mujoco_within(x, mujoco)
+        means.append(
+            Mean(label, x.time_per_fruit_s, y.time_per_fruit_s, len(x.details["replanned"]), ok)
+        )
+    print("\nwhat agrosim's means are worth at 2 mm (paper drive):")
+    print(means_table(means, n))
+    met = 1 - base.ratio >= TARGET_SHORTER and base.agrosim_planning_s <= TARGET_PLANNING_S
+    print(
+        f"\ntarget (≥ {100 * TARGET_SHORTER:g} % shorter at 2 mm, planning ≤ "
+        f"{TARGET_PLANNING_S:g} s per fruit): {'met' if met else 'NOT met'} with the paper drive "
+        f"({100 * (1 - base.ratio):.1f} % shorter, {base.agrosim_planning_s:.3f} s per fruit)"
+    )
+    print("\nREADME table:\n")
+    print(readme_table(rows, n))
+    print()
+    print(means_table(means, n))
+
+
+if __name__ == "__main__":
+    main()
