@@ -649,21 +649,22 @@ def format_cycle(s: dict[str, Any]) -> str:
             for n in ("agrosim", "baseline")
         )
     )
-    head = (
-        f"{'fruit':>5} {'move':>7} {'settle':>7} {'return':>7}   "
-        f"{'max ‖Δp‖ dwell, MuJoCo / analytic [mm]':>38}   baseline: "
-        f"{'move':>6} {'settle':>7} {'return':>7} {'dwell [mm]':>10}"
+    lines.append(
+        f"{'per fruit [s]':18s}{'move':>7s}{'settle':>8s}{'dwell':>8s}{'return':>8s}"
+        "   max ‖Δp‖ [µm] in the dwell, on the approach line (MuJoCo / analytic)"
     )
-    lines += ["times in s", head]
-    for f in s["fruits"]:
-        b = f["baseline"]
-        d, bd = f["max_error_dwell_m"], b["max_error_dwell_m"]
-        lines.append(
-            f"{f['fruit']:>5} {f['move_time_s']:7.3f} {f['settle_time_s']:7.3f} "
-            f"{f['return_time_s']:7.3f}   {1e3 * d['mujoco']:18.6f} / {1e3 * d['analytic']:.6f}"
-            f"   baseline: {b['move_time_s']:6.3f} {b['settle_time_s']:7.3f} "
-            f"{b['return_time_s']:7.3f} {1e3 * bd['mujoco']:10.4f}"
-        )
+
+    def um(e: dict[str, float] | None) -> str:
+        return "—" if e is None else f"{1e6 * e['mujoco']:.4g} / {1e6 * e['analytic']:.4g}"
+
+    for name in ("agrosim", "baseline"):
+        for f in s["fruits"]:
+            r = f if name == "agrosim" else f["baseline"]
+            lines.append(
+                f"{name:<9s}fruit {f['fruit']:<3d}{r['move_time_s']:7.3f}{r['settle_time_s']:8.3f}"
+                f"{r['dwell_s']:8.3f}{r['return_time_s']:8.3f}   {um(r['max_error_dwell_m'])}, "
+                f"{um(r['max_error_approach_m'])}"
+            )
     for name in ("agrosim", "baseline"):
         p = s[name]
         met = ", ".join(f"{e} {'yes' if ok else 'NO'}" for e, ok in p["tolerance_met"].items())
