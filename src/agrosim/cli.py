@@ -598,13 +598,18 @@ def cmd_cycle(a: argparse.Namespace) -> int:
     drive = Scenario(damper=a.damper) if a.damper else Scenario()
     stages = 3 + 2 * len(CHECK_ENGINES) + 1
     with tqdm(total=stages, desc="cycle", disable=a.quiet, unit="stage") as bar:
+        current = ["checking the task"]
 
         def stage(name: str) -> None:
-            if bar.n or name != "checking the task":
+            if bar.n or name != current[0]:
                 bar.update()
+            current[0] = name
             bar.set_postfix_str(name)
 
-        study = run_cycle(task, drive, a.model, options, stage)
+        def progress(what: str) -> None:
+            bar.set_postfix_str(f"{current[0]}: {what}")
+
+        study = run_cycle(task, drive, a.model, options, stage, progress)
         stage("writing the files")
         summary, names = write_cycle(a.out, study, render)
         bar.update()

@@ -30,6 +30,7 @@ from agrosim.studies.cycle_plan import CyclePlan, Window, window_maxima
 from agrosim.studies.cycle_planners import (
     AgrosimOptions,
     CycleContext,
+    Progress,
     cycle_context,
     plan_agrosim,
     plan_baseline,
@@ -121,6 +122,7 @@ def run_cycle(
     model: str | Path | None = None,
     options: AgrosimOptions | None = None,
     stage: Stage | None = None,
+    progress: Progress | None = None,
 ) -> CycleStudy:
     """Plan ``task`` with both planners and check both plans on MuJoCo and the analytic model.
 
@@ -131,6 +133,7 @@ def run_cycle(
         options: How agrosim's planner commands and times the cycle (default
             :class:`~agrosim.studies.cycle_planners.AgrosimOptions`).
         stage: Called with a short label as each stage starts (a progress display).
+        progress: Called with a status as the planners work within a stage.
 
     Raises:
         WorkspaceError: a point or approach line the arm cannot follow (named).
@@ -143,10 +146,10 @@ def run_cycle(
     fast = get("analytic-rk4")
     if stage:
         stage("planning agrosim")
-    a = plan_agrosim(ctx, options, fast)
+    a = plan_agrosim(ctx, options, fast, progress)
     if stage:
         stage("planning the baseline")
-    b = plan_baseline(ctx, fast)
+    b = plan_baseline(ctx, fast, progress)
     ca = check_plan(a, model, stage)
     cb = check_plan(b, model, stage)
     return CycleStudy(task, ctx, ca, cb, time.perf_counter() - t0)

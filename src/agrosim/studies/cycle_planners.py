@@ -56,8 +56,8 @@ from agrosim.scenario.trajectories import JointLimits
 from agrosim.studies.cycle_plan import CyclePlan, FruitPart, settle_time, window_maxima
 
 Array = NDArray[np.float64]
-Progress = Callable[[str, int, int], None]
-"""``progress(stage, done, total)``: called as a planner works (a progress bar's update)."""
+Progress = Callable[[str], None]
+"""``progress(what)``: called with a short status as a planner works (a progress display)."""
 
 AGROSIM, BASELINE = choices.PLANNERS
 PERIOD_S = SAMPLE_PERIOD_S
@@ -302,26 +302,26 @@ def plan_agrosim(
         parts, shapers = _shaped_parts(ctx, options.shaper)
         details["shapers"] = shapers
     else:
-        entry = [
-            _entry_speed(ctx, i) if ctx.lines[i] is not None and options.line_entry else 0.0
-            for i in range(ctx.n)
-        ]
-        if progress:
-            progress("agrosim: approach lines", 1, 3)
+        entry = []
+        for i in range(ctx.n):
+            if progress:
+                progress(f"approach line entry speeds, fruit {i + 1}/{ctx.n}")
+            line_entry = ctx.lines[i] is not None and options.line_entry
+            entry.append(_entry_speed(ctx, i) if line_entry else 0.0)
         targets = []
         for i in range(ctx.n):
             line = ctx.lines[i]
             targets.append(
                 line.entry_state(entry[i]) if line is not None else _rest(ctx.q_fruits[i])
             )
-        v_home = [
-            _home_velocity(ctx, ctx.q_fruits[i], targets[i + 1])
-            if options.blend_home and i + 1 < ctx.n
-            else ZERO.copy()
-            for i in range(ctx.n)
-        ]
-        if progress:
-            progress("agrosim: passing home", 2, 3)
+        v_home = []
+        for i in range(ctx.n):
+            if progress:
+                progress(f"passing home, fruit {i + 1}/{ctx.n}")
+            blend = options.blend_home and i + 1 < ctx.n
+            v_home.append(
+                _home_velocity(ctx, ctx.q_fruits[i], targets[i + 1]) if blend else ZERO.copy()
+            )
         parts = []
         for i in range(ctx.n):
             start = (ctx.q_home, v_home[i - 1], ZERO) if i else _rest(ctx.q_home)
@@ -379,6 +379,8 @@ def measured_parts(
     """
     tol, horizon = ctx.task.tolerance_m, choices.SETTLE_HORIZON_S
     out: dict[int, FruitPart] = {}
+    if progress:
+        progress(f"waits after {len(fruits)} moves")
     moves = {i: ctx.move(_rest(ctx.q_home), _rest(ctx.target(i))) for i in fruits}
     first = _simulate(
         ctx,
@@ -452,7 +454,7 @@ def measured_parts(
                 lo[i] = n
         rounds += 1
         if progress:
-            progress(f"{scenario.name}: approach lines", rounds, rounds + 1)
+            progress(f"approach line speeds, bisection round {rounds}")
     # The wait at the fruit, from the chosen line (or move) followed by a long hold.
     refs: dict[int, PiecewiseReference] = {}
     for i in fruits:
@@ -560,7 +562,7 @@ def repair(
         maxima, windows = check_windows(plan, result)
         bad = [(w, m) for w, m in zip(windows, maxima, strict=True) if m > tol]
         if progress:
-            progress(f"{plan.scenario.name}: checking the cycle", round_ + 1, round_ + 1)
+            progress(f"checking the whole cycle, round {round_ + 1}")
         if not bad:
             details = {
                 **plan.details,
