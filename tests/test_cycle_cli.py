@@ -49,6 +49,22 @@ def test_example_prints_both_cycle_times_and_the_ratio(example):
     assert "defaults: variant III" in stdout
 
 
+def test_readme_example_is_what_the_example_prints(example):
+    """Every line of the README's example (but the command, the elision and the files line) is
+    a line the example prints now: the cycle times, every fruit's timing and errors."""
+    readme = (ROOT / "README.md").read_text()
+    block = re.search(r"<!-- cycle-example:start -->\n```console\n(.*?)\n```", readme, re.S)
+    assert block is not None
+    shown = [
+        line for line in block.group(1).splitlines() if not line.startswith(("$ ", "…", "wrote "))
+    ]
+    _, stdout, _ = example
+    printed = stdout.splitlines()
+    assert len(shown) >= 15
+    for line in shown:
+        assert line in printed, line
+
+
 def test_example_writes_its_files_and_every_dwell_holds_on_both_engines(example):
     out, _, s = example
     assert sorted(p.name for p in out.iterdir()) == sorted(CYCLE_FILES)
