@@ -625,9 +625,11 @@ def format_cycle(s: dict[str, Any]) -> str:
     """What ``agrosim cycle`` prints: both cycle times, the ratio, every fruit, the checks."""
     t = s["task"]
     lim = t["limits"]
+    n = len(t["fruits_m"])
     lines = [
-        f"pick cycle · {len(t['fruits_m'])} fruits · tolerance {1e3 * t['tolerance_m']:g} mm · "
-        f"dwell {t['dwell_s']:g} s · approach line {t['approach_m']:g} m · branch {t['branch']}",
+        f"pick cycle · {n} fruit{'s' if n != 1 else ''} · tolerance "
+        f"{1e3 * t['tolerance_m']:g} mm · dwell {t['dwell_s']:g} s · approach line "
+        f"{t['approach_m']:g} m · branch {t['branch']}",
         "joint limits: speed "
         + _format_vector(lim["joint_speed_rad_per_s"], 4)
         + " rad/s, acceleration "
