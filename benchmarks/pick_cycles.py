@@ -31,13 +31,9 @@ from agrosim import Scenario, choices
 from agrosim.engines import get
 from agrosim.scenario.task import canopy_task
 from agrosim.studies.cycle import engines_agree
-from agrosim.studies.cycle_plan import CyclePlan, window_maxima
-from agrosim.studies.cycle_planners import (
-    AgrosimOptions,
-    cycle_context,
-    plan_agrosim,
-    plan_baseline,
-)
+from agrosim.studies.cycle_agrosim import AgrosimOptions, plan_agrosim
+from agrosim.studies.cycle_baseline import plan_baseline
+from agrosim.studies.cycle_plan import CyclePlan, cycle_context, window_maxima
 
 HEADLINE_TOLERANCE_M = 2e-3
 """The tolerance of the target and of the analytic check [m]."""

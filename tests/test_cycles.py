@@ -23,14 +23,9 @@ from agrosim.scenario.segments import (
 from agrosim.scenario.task import PickTask, canopy_fruits, default_limits, load_task
 from agrosim.scenario.timing import LineGeometry, line_usage, time_line
 from agrosim.scenario.trajectories import JointLimits, ruckig_pieces
-from agrosim.studies.cycle_plan import window_maxima
-from agrosim.studies.cycle_planners import (
-    PERIOD_S,
-    AgrosimOptions,
-    cycle_context,
-    plan_agrosim,
-    plan_baseline,
-)
+from agrosim.studies.cycle_agrosim import AgrosimOptions, plan_agrosim
+from agrosim.studies.cycle_baseline import plan_baseline
+from agrosim.studies.cycle_plan import PERIOD_S, cycle_context, window_maxima
 
 LIMITS = JointLimits((2 * math.pi,) * 3, (18.8, 15.4, 15.8), (238.0, 188.0, 200.0))
 HOME = (0.6, 0.4, 0.6)

@@ -588,7 +588,7 @@ def cmd_cycle(a: argparse.Namespace) -> int:
         )
     from agrosim.outputs.cycle_report import write_cycle
     from agrosim.studies.cycle import CHECK_ENGINES, run_cycle
-    from agrosim.studies.cycle_planners import AgrosimOptions
+    from agrosim.studies.cycle_agrosim import AgrosimOptions
 
     options = AgrosimOptions(
         shaper=a.shaper or choices.DEFAULT_SHAPER,

@@ -1,6 +1,7 @@
 """The pick-cycle study: both planners on one task, each plan checked on two engines.
 
-Both planners plan with the batched analytic engine (:mod:`agrosim.studies.cycle_planners`);
+Both planners (:mod:`agrosim.studies.cycle_agrosim`, :mod:`agrosim.studies.cycle_baseline`) plan
+with the batched analytic engine;
 their plans are then simulated whole on MuJoCo — whose error is what the cycle times are judged
 by — and on the adaptive analytic engine, and the largest ‖Δp‖ of every dwell and approach line
 is compared between the two (:func:`engines_agree`: within
@@ -26,15 +27,9 @@ from agrosim.engines.base import SimulationResult
 from agrosim.plan import Plan
 from agrosim.scenario import Scenario
 from agrosim.scenario.task import PickTask
-from agrosim.studies.cycle_plan import CyclePlan, Window, window_maxima
-from agrosim.studies.cycle_planners import (
-    AgrosimOptions,
-    CycleContext,
-    Progress,
-    cycle_context,
-    plan_agrosim,
-    plan_baseline,
-)
+from agrosim.studies.cycle_agrosim import AgrosimOptions, plan_agrosim
+from agrosim.studies.cycle_baseline import Progress, plan_baseline
+from agrosim.studies.cycle_plan import CycleContext, CyclePlan, Window, cycle_context, window_maxima
 
 Array = NDArray[np.float64]
 CHECK_ENGINES = ("mujoco", "analytic")
@@ -131,7 +126,7 @@ def run_cycle(
         drive: The drive and run settings (its line is not used); default the model's drive.
         model: The arm's model file (default the shipped one).
         options: How agrosim's planner commands and times the cycle (default
-            :class:`~agrosim.studies.cycle_planners.AgrosimOptions`).
+            :class:`~agrosim.studies.cycle_agrosim.AgrosimOptions`).
         stage: Called with a short label as each stage starts (a progress display).
         progress: Called with a status as the planners work within a stage.
 

@@ -1,7 +1,9 @@
-"""A pick cycle's plan: each fruit's segments and roles, its windows, its timings.
+"""A pick cycle's plan: the task resolved on the arm, each fruit's segments and roles, windows.
 
-The windows are where the tolerance applies; the timings say what each fruit's time is spent on;
-and the error in those windows is measured here.
+:class:`CycleContext` is a task resolved on an arm (joint targets, approach lines, limits, the
+drive); :class:`CyclePlan` holds every fruit's :class:`FruitPart`. The windows are where the
+tolerance applies; the timings say what each fruit's time is spent on; and the error in those
+windows is measured here.
 
 A cycle is one :class:`~agrosim.scenario.segments.PiecewiseReference` made of every fruit's
 :class:`FruitPart` in visiting order. Each segment has a role (:data:`ROLE_PHASE`): ``move``
@@ -16,20 +18,25 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from agrosim.choices import CYCLE_PHASES
+from agrosim import choices
+from agrosim.choices import CYCLE_PHASES, SAMPLE_PERIOD_S, CompensationName
 from agrosim.engines.base import SimulationResult
 from agrosim.errors import ScenarioError, SimulationError
+from agrosim.model import ArmParameters, load_parameters
+from agrosim.physics.kinematics import inverse
 from agrosim.plan import Plan, build_plan
 from agrosim.scenario import Scenario
-from agrosim.scenario.segments import PiecewiseReference, ReferenceMotion
+from agrosim.scenario.segments import Hold, JointMove, PiecewiseReference, ReferenceMotion
 from agrosim.scenario.task import PickTask
+from agrosim.scenario.timing import LineGeometry, joint_move
+from agrosim.scenario.trajectories import JointLimits
 
 Array = NDArray[np.float64]
 
@@ -47,6 +54,88 @@ WINDOW_ROLES = {"line": "approach", "dwell": "dwell"}
 """Roles on which the tolerance applies, and the window kind each makes."""
 SAMPLE_SLACK_S = 1e-9
 """Samples this close outside a window still count as inside it [s] (rounding of sums)."""
+PERIOD_S = SAMPLE_PERIOD_S
+"""The control period every segment's duration is a multiple of [s] (the engines' sample period),
+so that a fruit's windows sit on the same sample grid in the whole cycle as in the per-fruit
+simulations that measured them."""
+ZERO = np.zeros(3)
+ZERO.flags.writeable = False
+
+
+def rest_state(q: Array) -> tuple[Array, Array, Array]:
+    """(θ, θ̇, θ̈) at rest at ``q``."""
+    return (np.asarray(q, dtype=float), ZERO, ZERO)
+
+
+@dataclass(frozen=True, eq=False)
+class CycleContext:
+    """A task resolved on an arm: joint targets, approach lines, limits, the drive scenario."""
+
+    task: PickTask
+    """The task."""
+    arm: ArmParameters
+    """The nominal arm (what the planners know)."""
+    limits: JointLimits
+    """The joint limits both planners obey."""
+    drive: Scenario
+    """The drive (values, damper reading, payload, initial state) the cycle runs on."""
+    model: str | Path | None
+    """The model file."""
+    q_home: Array
+    """IK of the home point [rad]."""
+    q_fruits: Array
+    """IK of each fruit (n, 3) [rad]."""
+    lines: tuple[LineGeometry | None, ...]
+    """Each fruit's approach line, or ``None``."""
+
+    @property
+    def n(self) -> int:
+        """The number of fruits."""
+        return self.task.n_fruits
+
+    def scenario(self, compensation: CompensationName, name: str) -> Scenario:
+        """The drive scenario with a compensation, unshaped, and the cycle's short tail."""
+        return replace(
+            self.drive,
+            compensation=compensation,
+            shaper=choices.DEFAULT_SHAPER,
+            tail_s=choices.CYCLE_TAIL_S,
+            name=name,
+        )
+
+    def hold(self, q: Array, duration_s: float) -> Hold:
+        """The joints held at ``q`` for ``duration_s``."""
+        return Hold((float(q[0]), float(q[1]), float(q[2])), duration_s, self.arm)
+
+    def move(
+        self, start: tuple[Array, Array, Array], target: tuple[Array, Array, Array]
+    ) -> JointMove:
+        """The time-optimal joint move on the control period."""
+        return joint_move(self.arm, start, target, self.limits, PERIOD_S)
+
+    def target(self, i: int) -> Array:
+        """Where fruit ``i``'s joint move ends: its approach start, or the fruit."""
+        line = self.lines[i]
+        return line.joint_at(np.zeros(1))[0] if line is not None else self.q_fruits[i]
+
+
+def cycle_context(task: PickTask, drive: Scenario, model: str | Path | None = None) -> CycleContext:
+    """Check ``task`` against the arm of ``model`` and resolve it (IK on the task's branch).
+
+    Raises:
+        WorkspaceError: a point or approach line the arm cannot follow (named).
+    """
+    arm = load_parameters(model)
+    task.check(arm)
+    q_home = inverse(arm, np.asarray(task.home_m), task.branch)
+    q_fruits = inverse(arm, np.asarray(task.fruits_m), task.branch)
+    lines = tuple(
+        LineGeometry(arm, task.standoff_m(i), task.fruits_m[i], task.branch)
+        if task.approach_m
+        else None
+        for i in range(task.n_fruits)
+    )
+    return CycleContext(task, arm, task.limits_for(arm), drive, model, q_home, q_fruits, lines)
 
 
 @dataclass(frozen=True, eq=False)
