@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from agrosim import Scenario, choices
-from agrosim.errors import ScenarioError, WorkspaceError
+from agrosim.errors import ScenarioError, SimulationError, WorkspaceError
 from agrosim.physics.kinematics import inverse
 from agrosim.scenario.path import Reference
 from agrosim.scenario.segments import (
@@ -25,7 +25,7 @@ from agrosim.scenario.timing import LineGeometry, line_usage, time_line
 from agrosim.scenario.trajectories import JointLimits, ruckig_pieces
 from agrosim.studies.cycle_agrosim import AgrosimOptions, plan_agrosim
 from agrosim.studies.cycle_baseline import plan_baseline
-from agrosim.studies.cycle_plan import PERIOD_S, cycle_context, window_maxima
+from agrosim.studies.cycle_plan import PERIOD_S, cycle_context, settle_time, window_maxima
 
 LIMITS = JointLimits((2 * math.pi,) * 3, (18.8, 15.4, 15.8), (238.0, 188.0, 200.0))
 HOME = (0.6, 0.4, 0.6)
@@ -429,3 +429,32 @@ def test_shaped_agrosim_plan_runs_and_holds_the_tolerance(rk4):
     assert [s["name"] for s in plan.details["shapers"]] == ["ZVD"] * 3
     assert plan.details["tolerance_met"]
     assert any(isinstance(s, ShapedMove) for s in plan.parts[0].segments)
+
+
+def _decaying_result(e0_m: float, rate_per_s: float, t_end: float):
+    """A result whose ‖Δp‖ is e0 e^(−rate t) along x, on the engines' 1 ms grid."""
+    from agrosim.engines.base import SimulationResult
+
+    t = choices.SAMPLE_PERIOD_S * np.arange(round(t_end / choices.SAMPLE_PERIOD_S) + 1)
+    p_cmd = np.zeros((t.size, 3))
+    p = p_cmd.copy()
+    p[:, 0] = e0_m * np.exp(-rate_per_s * t)
+    q = np.zeros((t.size, 3))
+    return SimulationResult("test", Scenario(), t_end, t, p_cmd, p, q, q)
+
+
+def test_settle_time_is_the_first_sample_after_the_last_one_outside():
+    """‖Δp‖ = 10 mm e^(−10 t): within 2 mm from t* = ln(5)/10 = 0.16094 s, so the first sample
+    inside is at 0.161 s; from 0.05 s on the wait is 0.111 s; a window after it holds."""
+    from agrosim.studies.cycle_plan import Window
+
+    r = _decaying_result(10e-3, 10.0, 1.0)
+    assert settle_time(r, 0.0, 1.0, 2e-3) == pytest.approx(0.161, abs=1e-12)
+    assert settle_time(r, 0.05, 1.0, 2e-3) == pytest.approx(0.111, abs=1e-12)
+    assert settle_time(r, 0.5, 1.0, 2e-3) == 0.0
+    w = [Window(0, "dwell", 0.161, 0.4), Window(0, "dwell", 0.16, 0.4)]
+    np.testing.assert_allclose(
+        window_maxima(r, w), [10e-3 * np.exp(-1.61), 10e-3 * np.exp(-1.6)], rtol=1e-12
+    )
+    with pytest.raises(SimulationError, match="does not settle"):
+        settle_time(r, 0.0, 0.1, 2e-3)
