@@ -458,3 +458,27 @@ def test_settle_time_is_the_first_sample_after_the_last_one_outside():
     )
     with pytest.raises(SimulationError, match="does not settle"):
         settle_time(r, 0.0, 0.1, 2e-3)
+
+
+def test_a_plan_mujoco_finds_outside_the_tolerance_is_repaired_on_mujoco(two_fruit_plans):
+    """The cycle time reported is one MuJoCo holds: a baseline plan with one measured wait cut
+    by a period breaks the tolerance on MuJoCo, and the study repairs it there."""
+    from agrosim.studies.cycle import _judged, check_plan
+
+    ctx, _, b = two_fruit_plans
+    i, k = next(
+        (i, k)
+        for i, part in enumerate(b.parts)
+        for k, role in enumerate(part.roles)
+        if role in ("wait", "settle") and part.segments[k].duration_s > PERIOD_S / 2
+    )
+    part = b.parts[i]
+    seg = part.segments[k]
+    cut = b.with_part(
+        i, part.replaced(part.roles[k], Hold(seg.q_rad, seg.duration_s - PERIOD_S, ctx.arm))
+    )
+    check = check_plan(cut, ctx.model)
+    assert not check.tolerance_met("mujoco")
+    fixed = _judged(ctx, check, None, None)
+    assert fixed.tolerance_met("mujoco") and fixed.plan.details["repaired_on"] == "mujoco"
+    assert fixed.plan.duration_s >= cut.duration_s + PERIOD_S / 2

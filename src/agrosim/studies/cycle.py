@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +28,7 @@ from agrosim.plan import Plan
 from agrosim.scenario import Scenario
 from agrosim.scenario.task import PickTask
 from agrosim.studies.cycle_agrosim import AgrosimOptions, plan_agrosim
-from agrosim.studies.cycle_baseline import Progress, plan_baseline
+from agrosim.studies.cycle_baseline import Progress, plan_baseline, repair
 from agrosim.studies.cycle_plan import CycleContext, CyclePlan, Window, cycle_context, window_maxima
 
 Array = NDArray[np.float64]
@@ -145,9 +145,28 @@ def run_cycle(
     if stage:
         stage("planning the baseline")
     b = plan_baseline(ctx, fast, progress)
-    ca = check_plan(a, model, stage)
-    cb = check_plan(b, model, stage)
+    ca, cb = (_judged(ctx, check_plan(p, model, stage), stage, progress) for p in (a, b))
     return CycleStudy(task, ctx, ca, cb, time.perf_counter() - t0)
+
+
+def _judged(
+    ctx: CycleContext, check: PlanCheck, stage: Stage | None, progress: Progress | None
+) -> PlanCheck:
+    """The check if MuJoCo holds every window to the tolerance, else the plan repaired on MuJoCo.
+
+    A plan MuJoCo finds outside the tolerance somewhere is repaired with MuJoCo as the measuring
+    engine (:func:`~agrosim.studies.cycle_baseline.repair`) and checked again, so that the cycle
+    time reported is one that MuJoCo holds to the tolerance.
+    """
+    judge = CHECK_ENGINES[0]
+    if check.tolerance_met(judge):
+        return check
+    if stage:
+        stage(f"{check.plan.planner}: repairing on {judge}")
+    plan = repair(ctx, check.plan, get(judge), progress)
+    details = {**plan.details, "repaired_on": judge}
+    plan = replace(plan, planning_time_s=check.plan.planning_time_s, details=details)
+    return check_plan(plan, ctx.model, stage)
 
 
 def _fruit_rows(check: PlanCheck) -> list[dict[str, Any]]:
