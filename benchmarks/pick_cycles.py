@@ -15,14 +15,16 @@ time over the number of fruits, printed with whether every dwell and approach li
 the tolerance on MuJoCo. At 2 mm the plans are also simulated on the adaptive analytic engine
 and every window's error compared with MuJoCo's. Then, at 2 mm, what each of agrosim's means is
 worth: without entering the approach line at speed, without passing home, input shaping (ZVD)
-with the static compensation instead of the feedforward, and the task without approach lines.
+with the static compensation instead of the feedforward, and the task without approach lines;
+and both 2 mm plans run as planned with the controller's drive stiffness 10 % below and above
+the true one (a model error the planners do not know of).
 """
 
 from __future__ import annotations
 
 import argparse
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -129,6 +131,52 @@ def means_table(means: list[Mean], n: int) -> str:
     return "\n".join(lines)
 
 
+MODEL_ERRORS = (0.9, 1.1)
+"""The controller's drive stiffness over the true one in the model-error check [1]."""
+
+
+@dataclass(frozen=True)
+class Robust:
+    """One planner's 2 mm plan run with the controller's stiffness off: its largest errors."""
+
+    planner: str
+    stiffness_scale: float
+    dwell_m: float
+    line_m: float
+    tolerance_m: float
+
+
+def robustness(plans: list[CyclePlan], mujoco: Any) -> list[Robust]:
+    """Each plan, as planned, run on MuJoCo with the controller's drive stiffness off."""
+    out = []
+    for plan in plans:
+        for scale in MODEL_ERRORS:
+            off = replace(plan.scenario, controller_stiffness_scale=scale)
+            wrong = CyclePlan(plan.planner, plan.task, off, plan.parts)
+            m = window_maxima(mujoco.simulate(wrong.build()), wrong.windows())
+            kinds = [w.kind for w in wrong.windows()]
+            dwell = max(x for x, k in zip(m, kinds, strict=True) if k == "dwell")
+            line = max((x for x, k in zip(m, kinds, strict=True) if k == "approach"), default=0.0)
+            out.append(Robust(plan.planner, scale, dwell, line, plan.task.tolerance_m))
+    return out
+
+
+def robust_table(rows: list[Robust]) -> str:
+    """The README's table of the 2 mm plans with the controller's stiffness off."""
+    lines = [
+        "| plan at 2 mm (paper drive), run with the controller's stiffness | largest ‖Δp‖ in a "
+        "dwell [mm] | on an approach line [mm] | within 2 mm |",
+        "|---|---|---|---|",
+    ]
+    for r in rows:
+        ok = max(r.dwell_m, r.line_m) <= r.tolerance_m
+        lines.append(
+            f"| {r.planner}, k × {r.stiffness_scale:g} | {1e3 * r.dwell_m:.3f} | "
+            f"{1e3 * r.line_m:.3f} | {'yes' if ok else 'NO'} |"
+        )
+    return "\n".join(lines)
+
+
 def readme_table(rows: list[Row], n: int) -> str:
     """The README's block: one row per drive and tolerance."""
     lines = [
@@ -209,6 +257,9 @@ def main() -> None:
         )
     print("\nwhat agrosim's means are worth at 2 mm (paper drive):")
     print(means_table(means, n))
+    robust = robustness([a, b], mujoco)
+    print("\nthe 2 mm plans run with the controller's drive stiffness off (MuJoCo):")
+    print(robust_table(robust))
     met = 1 - base.ratio >= TARGET_SHORTER and base.agrosim_planning_s <= TARGET_PLANNING_S
     print(
         f"\ntarget (≥ {100 * TARGET_SHORTER:g} % shorter at 2 mm, planning ≤ "
@@ -219,6 +270,8 @@ def main() -> None:
     print(readme_table(rows, n))
     print()
     print(means_table(means, n))
+    print()
+    print(robust_table(robust))
 
 
 if __name__ == "__main__":
