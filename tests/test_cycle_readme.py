@@ -122,3 +122,31 @@ def test_readme_names_the_benchmark_s_settings():
     assert f"{choices.CANOPY_FRUITS} canopy-like fruit" in readme
     assert f"(within {100 * choices.CYCLE_ENGINE_AGREEMENT:g} %, or within the engines' " in readme
     assert f"{1e6 * choices.ENGINE_AGREEMENT_M:g} µm pointwise agreement" in readme
+
+
+def _robust():
+    rows = []
+    for line in _block("cycles-robust").splitlines()[2:]:
+        c = _cells(line)
+        planner, scale = c[0].split(", k × ")
+        rows.append(
+            BENCH.Robust(planner, float(scale), 1e-3 * float(c[1]), 1e-3 * float(c[2]), 2e-3)
+        )
+    return rows
+
+
+def test_robustness_table_is_in_the_format_the_benchmark_prints():
+    rows = _robust()
+    assert sorted({r.stiffness_scale for r in rows}) == sorted(BENCH.MODEL_ERRORS)
+    assert {r.planner for r in rows} == set(choices.PLANNERS)
+    assert BENCH.robust_table(rows) == _block("cycles-robust")
+
+
+def test_robustness_prose_quotes_the_table():
+    readme = " ".join((ROOT / "README.md").read_text().split())
+    rows = _robust()
+    worst = {
+        p: max(max(r.dwell_m, r.line_m) for r in rows if r.planner == p) for p in choices.PLANNERS
+    }
+    assert f"at most {1e3 * worst['agrosim']:.3f} mm" in readme
+    assert f"up to {1e3 * worst['baseline']:.3f} mm" in readme
