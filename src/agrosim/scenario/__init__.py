@@ -1,6 +1,9 @@
 """What to simulate: the path, its speed profile, Table 1's presets, scenario files, checks.
 
-The checks find, before any simulation, a path that IK cannot follow. May import
+Also reference motions made of segments (:mod:`~agrosim.scenario.segments`), Ruckig's
+jerk-limited motions (:mod:`~agrosim.scenario.trajectories`), lines timed under joint limits
+(:mod:`~agrosim.scenario.timing`) and pick tasks (:mod:`~agrosim.scenario.task`). The checks
+find, before any simulation, a path that IK cannot follow. May import
 :mod:`agrosim.physics`, :mod:`agrosim.model`, :mod:`agrosim.choices` and :mod:`agrosim.errors`.
 """
 
