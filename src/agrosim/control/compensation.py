@@ -28,16 +28,18 @@ import functools
 import itertools
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
-from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
 from agrosim.model import ArmParameters
-from agrosim.model.pinocchio import load_pinocchio
 from agrosim.scenario import Scenario
 from agrosim.scenario.path import Reference
+
+if TYPE_CHECKING:  # imported where used: the paper's setup (no compensation) needs neither
+    import pinocchio as pin
+    from scipy.interpolate import CubicSpline
 
 Array = NDArray[np.float64]
 TorqueFunction = Callable[[Array, Array, Array], Array]
@@ -56,6 +58,10 @@ FILTER_STEP_S = 1.25e-4
 @functools.lru_cache(maxsize=16)
 def controller_model(model_file: str, mass_scale: float) -> pin.Model:
     """The controller's Pinocchio model: the file's arm with link masses and inertias scaled."""
+    import pinocchio as pin
+
+    from agrosim.model.pinocchio import load_pinocchio
+
     model = load_pinocchio(Path(model_file))
     for i in range(1, model.njoints):
         Y = model.inertias[i]
@@ -65,6 +71,8 @@ def controller_model(model_file: str, mass_scale: float) -> pin.Model:
 
 def rnea_function(model: pin.Model) -> TorqueFunction:
     """τ(q, q̇, q̈) = ``pinocchio.rnea`` row by row, (n, 3) [N·m]."""
+    import pinocchio as pin
+
     data = model.createData()
 
     def f(q: Array, qd: Array, qdd: Array) -> Array:
@@ -77,6 +85,8 @@ def rnea_function(model: pin.Model) -> TorqueFunction:
 
 def gravity_function(model: pin.Model) -> TorqueFunction:
     """G(q) = ``pinocchio.computeGeneralizedGravity`` row by row, (n, 3) [N·m]."""
+    import pinocchio as pin
+
     data = model.createData()
 
     def f(q: Array, _qd: Array, _qdd: Array) -> Array:
@@ -92,6 +102,8 @@ class PiecewiseTorque:
     """
 
     def __init__(self, reference: Reference, arm: ArmParameters, f: TorqueFunction) -> None:
+        from scipy.interpolate import CubicSpline
+
         self._edges = (0.0, *reference.breakpoints_s)
         rest = reference.at(arm, np.array([-1.0, self._edges[-1] + 1.0]))
         self._before, self._after = f(rest[1], rest[2], rest[3])
@@ -136,28 +148,37 @@ class RelativeFilter:
         c: Array,
         end_s: float,
     ) -> None:
+        import pinocchio as pin
+
         self._tau = PiecewiseTorque(reference, arm, rnea_function(model))
         q0 = reference.at(arm, np.zeros(1))[1][0]
         self._e0 = pin.computeGeneralizedGravity(model, model.createData(), q0) / k
-        self._k, self._lam = k, k / c
+        # λ = k/c; a joint without damper (c = 0) follows its spring at once: e = τ/k (λ = ∞).
+        self._k = k
+        self._lam = np.where(c > 0, k / np.where(c > 0, c, 1.0), np.inf)
         self._build(end_s)
 
     def _build(self, end_s: float) -> None:
+        from scipy.interpolate import CubicHermiteSpline
         from scipy.signal import lfilter
 
         n = int(np.ceil(max(end_s, FILTER_STEP_S) / FILTER_STEP_S)) + 1
         grid = FILTER_STEP_S * np.arange(n, dtype=np.float64)
-        u = self._tau(grid)[0] / self._k  # τ/k at the nodes
+        tau, tau_dot = self._tau(grid)
+        u = tau / self._k  # τ/k at the nodes
         lam = self._lam
         alpha = np.exp(-lam * FILTER_STEP_S)
         slope = np.diff(u, axis=0) / FILTER_STEP_S
-        # e[i+1] = α e[i] + b[i], the exact step for u linear on [t_i, t_i+1].
+        # e[i+1] = α e[i] + b[i], the exact step for u linear on [t_i, t_i+1] (for λ = ∞:
+        # α = 0 and b = u[i+1], so e = u at every node).
         b = u[1:] - slope / lam + (slope / lam - u[:-1]) * alpha
         e = np.empty_like(u)
         e[0] = self._e0
         for j in range(3):
             e[1:, j], _ = lfilter([1.0], [1.0, -alpha[j]], b[:, j], zi=[alpha[j] * self._e0[j]])
-        ed = lam * (u - e)  # ė = (τ − k e)/c at the nodes (right-limits, with τ as sampled)
+        # ė = (τ − k e)/c at the nodes (right-limits, with τ as sampled); τ̇/k where c = 0.
+        with np.errstate(invalid="ignore"):
+            ed = np.where(np.isinf(lam), tau_dot / self._k, lam * (u - e))
         self._end = float(grid[-1])
         self._spline = CubicHermiteSpline(grid, e, ed, axis=0)
         self._rate = self._spline.derivative()

@@ -1,7 +1,8 @@
 """The model files shipped with agrosim, and compiling one into a MuJoCo model.
 
 The files are package data (``agrosim/model/data``), so an installed wheel finds them wherever it
-is installed; the repository's ``models/`` folder links to the same files.
+is installed; the repository's ``models/`` folder links to the same files. MuJoCo is imported only
+when a file is compiled, so that finding and checking a model path costs nothing.
 """
 
 from __future__ import annotations
@@ -9,10 +10,12 @@ from __future__ import annotations
 import functools
 import os
 from pathlib import Path
-
-import mujoco
+from typing import TYPE_CHECKING
 
 from agrosim.errors import ModelError
+
+if TYPE_CHECKING:
+    import mujoco
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
 """Folder that holds ``agrorobot.xml`` (the arm) and ``scene.xml`` (the arm on a floor)."""
@@ -31,8 +34,10 @@ def resolve(path: str | Path | None) -> Path:
     """The arm's model file: ``path``, or the shipped one; checked to be a readable file.
 
     Raises:
-        ModelError: the path does not exist or is not a file (one line, naming it).
+        ModelError: the path is empty, does not exist or is not a file (one line, naming it).
     """
+    if path is not None and str(path).strip() == "":
+        raise ModelError("model file '' is empty; give the MJCF file of the arm")
     p = Path(path) if path is not None else model_path()
     if p.is_dir():
         raise ModelError(f"model {str(p)!r} is a folder; give the MJCF file of the arm")
@@ -50,6 +55,8 @@ def load_mujoco(path: str | Path | None = None) -> mujoco.MjModel:
     Raises:
         ModelError: the file is missing or MuJoCo cannot compile it (one line, MuJoCo's reason).
     """
+    import mujoco
+
     p = resolve(path)
     try:
         return mujoco.MjModel.from_xml_path(str(p))

@@ -11,12 +11,15 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import mujoco
 import numpy as np
 
 from agrosim.errors import ModelError
 from agrosim.model.files import compiled, resolve
+
+if TYPE_CHECKING:
+    import mujoco
 
 JOINTS = ("joint1", "joint2", "joint3")
 SPRINGS = ("spring1", "spring2", "spring3")
@@ -125,6 +128,8 @@ def parameters_from_model(m: mujoco.MjModel, source: str = "<model>") -> ArmPara
         ModelError: a joint, actuator or site is missing, or the chain's axes, frames or inertia
             layout differ from what the analytic model assumes.
     """
+    import mujoco
+
     ids = {}
     for name, kind in (
         [(j, mujoco.mjtObj.mjOBJ_JOINT) for j in JOINTS]

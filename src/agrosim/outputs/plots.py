@@ -1,7 +1,10 @@
 """Every figure agrosim draws, as files (matplotlib's Agg backend, no display).
 
 The error against time (like the paper's Figs 2–4), the speed–accuracy frontier, and a sweep's
-error against speed and its heat map.
+error against speed and its heat map. Figures are built with matplotlib's object API
+(``Figure``), without pyplot's global state and import cost; a time series longer than the
+figure is wide is drawn as its envelope (each pixel column's minimum and maximum), which looks
+the same and keeps drawing time and memory independent of the run's length.
 """
 
 from __future__ import annotations
@@ -10,11 +13,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")  # files only; no display needed
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure
 
 from agrosim.choices import AMAX_PER_VMAX_PER_S, TOLERANCES_M
 from agrosim.engines.base import SimulationResult
@@ -23,6 +23,24 @@ from agrosim.studies.sweep import SweepGrid
 
 AXES = ("x", "y", "z")
 STYLES = {"mujoco": "-", "analytic": "--"}
+ENVELOPE_BINS = 1200
+"""Time bins of a drawn time series: more samples than this are drawn as per-bin min and max."""
+
+
+def envelope(t: np.ndarray, y: np.ndarray, bins: int = ENVELOPE_BINS) -> tuple[np.ndarray, ...]:
+    """(t, y) as drawn: unchanged up to ``2 bins`` samples, else each bin's min and max.
+
+    In time order, so that no peak is lost.
+    """
+    n = t.size
+    if n <= 2 * bins:
+        return t, y
+    edges = np.linspace(0, n, bins + 1).astype(int)
+    lo = np.minimum.reduceat(y, edges[:-1])
+    hi = np.maximum.reduceat(y, edges[:-1])
+    ts = np.repeat(t[edges[:-1]], 2)
+    ys = np.column_stack([lo, hi]).ravel()
+    return ts, ys
 
 
 def plot_errors(results: SimulationResult | Sequence[SimulationResult], path: Path) -> None:
@@ -31,11 +49,14 @@ def plot_errors(results: SimulationResult | Sequence[SimulationResult], path: Pa
     The end of the motion (T) is marked; after it the arm settles at the end point.
     """
     runs = [results] if isinstance(results, SimulationResult) else list(results)
-    fig, axes = plt.subplots(3, 1, figsize=(7.5, 6.5), sharex=True, layout="constrained")
+    fig = Figure(figsize=(7.5, 6.5), layout="constrained")
+    axes = fig.subplots(3, 1, sharex=True)
     for r in runs:
         label = f"{r.engine} ({r.scenario.name}, {r.scenario.damper})"
+        error = r.error
         for i, ax in enumerate(axes):
-            ax.plot(r.t, 1e3 * r.error[:, i], STYLES.get(r.engine, "-"), lw=1.2, label=label)
+            t, y = envelope(r.t, 1e3 * error[:, i])
+            ax.plot(t, y, STYLES.get(r.engine, "-"), lw=1.2, label=label)
     T = runs[0].duration_s
     for i, ax in enumerate(axes):
         ax.axvline(T, color="0.5", lw=0.8, ls=":")
@@ -50,12 +71,12 @@ def plot_errors(results: SimulationResult | Sequence[SimulationResult], path: Pa
         fontsize=10,
     )
     fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 def plot_frontier(f: Frontier, path: Any) -> None:
     """Max ‖Δp‖ against v_max per compensation, log–log, with the tolerances."""
-    fig, ax = plt.subplots(figsize=(7.5, 4.8), layout="constrained")
+    fig = Figure(figsize=(7.5, 4.8), layout="constrained")
+    ax = fig.subplots()
     for r, e in f.error_m.items():
         ax.loglog(f.vmax_mps, 1e3 * np.maximum(e, 1e-9), "o-", ms=3, label=r)
     for tol in TOLERANCES_M:
@@ -76,7 +97,6 @@ def plot_frontier(f: Frontier, path: Any) -> None:
     ax.grid(alpha=0.3, which="both")
     ax.legend(title="compensation", fontsize=8)
     fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 def plot_sweep(
@@ -88,7 +108,8 @@ def plot_sweep(
     groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
     for r in rows:
         groups.setdefault(tuple(_value(r, n) for n in others), []).append(r)
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.8), layout="constrained", sharex=True)
+    fig = Figure(figsize=(12, 3.8), layout="constrained")
+    axes = fig.subplots(1, 3, sharex=True)
     for key, rs in list(groups.items())[:12]:
         rs = sorted(rs, key=lambda r: r["vmax_mps"])
         label = ", ".join(f"{n}={v}" for n, v in zip(others, key, strict=True)) or None
@@ -106,7 +127,6 @@ def plot_sweep(
     if others:
         axes[0].legend(fontsize=7)
     fig.savefig(out / "errors_vs_speed.png", dpi=110)
-    plt.close(fig)
     written.append("errors_vs_speed.png")
     pair = heatmap or (tuple(grid.swept[:2]) if len(grid.swept) >= 2 else None)
     if pair is not None:
@@ -118,7 +138,8 @@ def plot_sweep(
             i, j = ys.index(_value(r, b)), xs.index(_value(r, a))
             worst = 1e3 * max(r[f"max_abs_error_{x}_m"] for x in "xyz")
             z[i, j] = worst if np.isnan(z[i, j]) else max(z[i, j], worst)
-        fig, ax = plt.subplots(figsize=(6.5, 5), layout="constrained")
+        fig = Figure(figsize=(6.5, 5), layout="constrained")
+        ax = fig.subplots()
         im = ax.imshow(z, origin="lower", aspect="auto", cmap="viridis")
         for (i, j), val in np.ndenumerate(z):
             ax.text(j, i, f"{val:.1f}", ha="center", va="center", color="w", fontsize=8)
@@ -128,7 +149,6 @@ def plot_sweep(
         ax.set_ylabel(b)
         fig.colorbar(im, label="max over axes of max |Δp| over the motion [mm]")
         fig.savefig(out / "heatmap.png", dpi=110)
-        plt.close(fig)
         written.append("heatmap.png")
     return written
 
