@@ -94,12 +94,13 @@ def test_batch_runs_are_bit_identical():
 
 
 def test_mujoco_instability_surfaces_as_an_error_with_its_time():
+    # With the step check off: what a step far too large for the arm does.
+    mj = engines.get("mujoco", timestep_s=1e-3, check_step=False)
     with pytest.raises(SimulationError, match=r"mjWARN_BADQACC at t = 0\.002 s"):
-        engines.get("mujoco", timestep_s=1e-3).simulate(variant("III", stiffness_nm_per_rad=1e9))
+        mj.simulate(variant("III", stiffness_nm_per_rad=1e9))
 
 
 def test_batch_divergence_names_the_time():
-    with pytest.raises(SimulationError, match=r"diverged at t = \d"):
-        engines.get("analytic-rk4", timestep_s=1e-3).simulate_batch(
-            [variant("III", stiffness_nm_per_rad=1e9)]
-        )
+    rk4 = engines.get("analytic-rk4", timestep_s=1e-3, check_step=False)
+    with pytest.raises(SimulationError, match=r"diverged in the RK4 engine at t = \d"):
+        rk4.simulate_batch([variant("III", stiffness_nm_per_rad=1e9)])

@@ -116,6 +116,26 @@ CONTROL_TIMING = Choice(
     "instant of a MuJoCo step its held command is taken at",
 )
 
+GlBackend = Literal["egl", "osmesa", "glfw"]
+"""MuJoCo's offscreen OpenGL backend (``MUJOCO_GL``) for renders: EGL and OSMesa work without a
+display (EGL through Mesa without a GPU); GLFW needs one."""
+DEFAULT_GL_BACKENDS: tuple[GlBackend, ...] = ("egl", "osmesa")
+"""Backends tried in order when ``MUJOCO_GL`` is not set (the ones that need no display)."""
+GL_BACKEND = Choice(
+    "MUJOCO_GL",
+    get_args(GlBackend),
+    DEFAULT_GL_BACKENDS[0],
+    "MuJoCo's OpenGL backend for renders",
+)
+SchedulerScheme = Literal["tcp", "tls", "ws", "wss", "ucx"]
+"""Address schemes of a Dask scheduler another process can reach (Dask's own, less ``inproc``)."""
+SCHEDULER_SCHEME = Choice(
+    "scheduler scheme",
+    get_args(SchedulerScheme),
+    "tcp",
+    "address scheme of the Dask scheduler (an address without one is tcp)",
+)
+
 MODELLING_CHOICES: tuple[Choice, ...] = (DAMPER, PROFILE, BRANCH, INITIAL, EQUATIONS)
 """The choices the paper leaves open, crossed in the reproduction study's factorial."""
 SCENARIO_CHOICES: tuple[Choice, ...] = (DAMPER, PROFILE, BRANCH, INITIAL, COMPENSATION)
@@ -141,6 +161,46 @@ AMAX_PER_VMAX_PER_S = 5.0
 """a_max / v_max of all three Table 1 variants [1/s] (1.855/0.371 = 9.276/1.855 = 5.0)."""
 JOINT_SPEED_LIMIT_RAD_S = 2 * math.pi
 """The paper's range of relative joint speeds, 0 … 2π rad/s."""
+
+# --- What a step may be: the engines' step criteria (validation/step_accuracy.py) ---------------
+
+PATH_MODE_SAMPLES = 17
+"""Poses along the commanded line at which the arm is linearised (both ends included)."""
+RK4_MAX_STEP_RATE = 0.25
+"""Largest h·|λ| the batched RK4 engine accepts, |λ| the fastest linearised eigenvalue along
+the path. RK4 is stable up to h·|λ| = 2√2 on the imaginary axis (2.79 on the negative real one);
+for accuracy its phase error per period of the fastest mode, 2π (h|λ|)⁴/120, must be small:
+at 0.25 the pointwise gap to a step 8× smaller was ≤ 4e-4 of max |Δp| for k from 1e6 to 1e10
+N·m/rad and c from 0 to 2e4 N·m·s/rad (``python validation/step_accuracy.py``)."""
+MUJOCO_RK4_MAX_STEP_RATE = 0.125
+"""Largest h·|λ| for MuJoCo's RK4: its control is held over each step, which makes it
+second-order in h·|λ|; at 0.125 the gap was ≤ 1.2e-4 of max |Δp| over the same cases (at 0.25 up
+to 1.6e-3)."""
+MUJOCO_FIRST_ORDER_MAX_STEP_RATE = 1.0
+"""Largest h·|λ| for MuJoCo's first-order integrators (Euler, implicit, implicitfast): half the
+stability limit h·ω = 2 of semi-implicit Euler on an undamped spring. Their error is O(h)
+whatever the mode (the README's engine-agreement table), so only stability is checked."""
+ADAPTIVE_RADIANS_PER_STEP = 1.0
+"""How far, in radians of the fastest mode, DOP853 at the default tolerances advances per step:
+measured 0.29 (k = 2.5e4 N·m/rad) to 1.06 (k = 1e9), so a run of length T needs about
+|λ| T / 1.0 steps or more (the prediction the adaptive engine is refused on)."""
+DEFLECTION_WARNING_FRACTION = 0.05
+"""Static deflection of P, as a fraction of the reach l2 + l3, above which a run is warned
+about: the paper's drives sag 0.2 % of the reach; at 5 % a drive is wound by ~3°."""
+
+# --- What a run may use: limits checked before anything is allocated -----------------------------
+
+MAX_MEMORY_BYTES = 2 * 1024**3
+"""Default memory budget of one run [bytes]: every command estimates what it will allocate
+(samples, steps, buffers, frames) and refuses, before allocating, a run above it."""
+MAX_MEMORY_ENV = "AGROSIM_MAX_MEMORY"
+"""Environment variable that overrides :data:`MAX_MEMORY_BYTES` (``--max-memory`` overrides it)."""
+MAX_ADAPTIVE_STEPS = 100_000
+"""Most steps the adaptive analytic engine may be predicted to need for one case (with a
+Python right-hand side, about a millisecond each)."""
+MAX_ADAPTIVE_STEPS_ENV = "AGROSIM_MAX_STEPS"
+"""Environment variable that overrides :data:`MAX_ADAPTIVE_STEPS` (``--max-steps`` overrides
+it)."""
 
 # --- The paper's data and published results, and the reproduction study -------------------------
 

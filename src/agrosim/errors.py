@@ -26,3 +26,17 @@ class ScenarioError(AgrosimError):
 
 class SimulationError(AgrosimError):
     """A simulation diverged or MuJoCo raised a warning."""
+
+
+class LimitError(AgrosimError):
+    """A run would exceed a limit (memory, steps) or needs a setting changed (its step).
+
+    ``setting`` names what to change — ``"memory"``, ``"adaptive_steps"``, ``"timestep"`` — so
+    that the command line can say which of its flags does it; ``value`` is what would do (the
+    memory or steps needed, the largest step allowed).
+    """
+
+    def __init__(self, message: str, setting: str, value: float | None = None) -> None:
+        super().__init__(message)
+        self.setting = setting
+        self.value = value

@@ -11,13 +11,16 @@ share the path (a sweep over stiffness builds it once).
 
 from __future__ import annotations
 
-import functools
+from collections import OrderedDict
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import CubicSpline, PPoly
 
 from agrosim.control.compensation import (
+    FILTER_STEP_S,
+    TORQUE_NODE_S,
     PiecewiseTorque,
     RelativeFilter,
     controller_model,
@@ -28,10 +31,57 @@ from agrosim.model import ArmParameters
 from agrosim.scenario import Scenario
 from agrosim.scenario.path import Reference
 
+if TYPE_CHECKING:
+    from scipy.interpolate import PPoly
+
 Array = NDArray[np.float64]
 
 INTERPOLATION_STEP_S = 2.5e-4
 """Node spacing of the point-wise command interpolant [s]."""
+SAMPLE_BYTES = 480
+"""Peak memory of evaluating the command at one time [bytes]: the IK of the path and its
+temporaries (measured 409 B per time with ``tracemalloc``, tests/test_budget.py)."""
+KEPT_BYTES = 48
+"""Memory a half-step grid keeps per time: θ_cmd and θ̇_cmd, 6 float64 [bytes]."""
+FILTER_BYTES = 600
+"""Peak memory per node of the relative-damper feedforward filter [bytes] (measured 460)."""
+INTERPOLANT_BYTES = 900
+"""Peak memory per node of :meth:`DriveCommand.segment_interpolant` [bytes]: the command
+sampled there, the spline's coefficients (4 × 6 float64) and their copy."""
+CACHE_BYTES = 256 * 1024**2
+"""Most memory the cache of reference half-step grids keeps [bytes]."""
+SAMPLE_BLOCK = 65536
+"""Times evaluated at once: longer arrays are sampled block by block, so that evaluating the
+command needs at most SAMPLE_BLOCK × :data:`SAMPLE_BYTES` beyond its result."""
+
+
+def sampling_bytes(n: int) -> float:
+    """Peak memory of sampling the command at ``n`` times, besides the result [bytes]."""
+    return min(n, SAMPLE_BLOCK) * SAMPLE_BYTES
+
+
+def _in_blocks(f: Callable[[Array], tuple[Array, Array]], t: Array) -> tuple[Array, Array]:
+    """``f`` (two (…, 3) results) evaluated on ``t`` block by block, results filled in place."""
+    flat = t.reshape(-1)
+    a, b = np.empty((flat.size, 3)), np.empty((flat.size, 3))
+    for lo in range(0, flat.size, SAMPLE_BLOCK):
+        a[lo : lo + SAMPLE_BLOCK], b[lo : lo + SAMPLE_BLOCK] = f(flat[lo : lo + SAMPLE_BLOCK])
+    return a.reshape((*t.shape, 3)), b.reshape((*t.shape, 3))
+
+
+def command_bytes(scenario: Scenario) -> float:
+    """Memory that building the drive command of ``scenario`` allocates [bytes] (an estimate).
+
+    Nothing for the IK reference itself (it is evaluated when sampled, see
+    :data:`SAMPLE_BYTES`); for a compensation, its torque nodes along the motion, and for the
+    feedforward of the relative damper, the filter's grid over the whole run.
+    """
+    if scenario.compensation == "none":
+        return 0.0
+    need = scenario.duration_s / TORQUE_NODE_S * SAMPLE_BYTES
+    if scenario.compensation != "static" and scenario.damper == "relative":
+        need += scenario.end_time_s / FILTER_STEP_S * FILTER_BYTES
+    return need
 
 
 class DriveCommand:
@@ -79,6 +129,8 @@ class DriveCommand:
         """
         s = self.scenario
         t = np.asarray(t, dtype=float)
+        if t.size > SAMPLE_BLOCK:  # in blocks, so that the IK's temporaries stay small
+            return _in_blocks(self.sample, t)
         _, q_r, qd_r, qdd_r = self.reference.at(self.arm, t)
         if s.compensation == "none":
             return q_r, qd_r
@@ -109,6 +161,8 @@ class DriveCommand:
         1 ns inward so that a command that jumps at a breakpoint (a feedforward of the
         trapezoid's acceleration steps) is taken from the inside of the piece.
         """
+        from scipy.interpolate import CubicSpline, PPoly
+
         n = max(4, int(np.ceil((hi - lo) / INTERPOLATION_STEP_S)) + 1)
         nodes = np.linspace(lo, hi, n)
         inner = nodes.copy()
@@ -141,17 +195,32 @@ def _frozen(qs: tuple[Array, Array]) -> tuple[Array, Array]:
     return qs
 
 
-@functools.lru_cache(maxsize=128)
+_HALF_STEPS: OrderedDict[tuple[Reference, ArmParameters, float, int], tuple[Array, Array]] = (
+    OrderedDict()
+)
+
+
 def _reference_half_steps(
     reference: Reference, geometry: ArmParameters, timestep_s: float, nstep: int
 ) -> tuple[Array, Array]:
-    _, q, qd, _ = reference.at(geometry, 0.5 * timestep_s * np.arange(2 * nstep + 1))
-    return _frozen((q, qd))
+    """The IK reference's half-step grid, from a cache that keeps at most :data:`CACHE_BYTES`."""
+    key = (reference, geometry, timestep_s, nstep)
+    if key in _HALF_STEPS:
+        _HALF_STEPS.move_to_end(key)
+        return _HALF_STEPS[key]
+    times = 0.5 * timestep_s * np.arange(2 * nstep + 1, dtype=np.float64)
+    value = _frozen(_in_blocks(lambda x: reference.at(geometry, x)[1:3], times))
+    _HALF_STEPS[key] = value
+    kept = sum(a.nbytes + b.nbytes for a, b in _HALF_STEPS.values())
+    while kept > CACHE_BYTES and len(_HALF_STEPS) > 1:  # the newest entry always stays
+        _, (a, b) = _HALF_STEPS.popitem(last=False)
+        kept -= a.nbytes + b.nbytes
+    return value
 
 
 def clear_cache() -> None:
     """Forget every cached reference command (benchmarks measure cold builds with it)."""
-    _reference_half_steps.cache_clear()
+    _HALF_STEPS.clear()
 
 
 def build_command(

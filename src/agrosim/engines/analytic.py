@@ -4,6 +4,11 @@ State y = (θ, θ̇). The drives follow :func:`agrosim.physics.drives.drive_torq
 the plan's, evaluated at the integrator's own times (no held controls), and the integration is
 split at the command's breakpoints, where the commanded acceleration jumps, so that the adaptive
 high-order method (DOP853) never steps across a discontinuity.
+
+An adaptive solver on a stiff arm takes about one step per radian of its fastest mode
+(:data:`agrosim.choices.ADAPTIVE_RADIANS_PER_STEP`): before integrating, the steps are predicted
+from the plan's fastest mode and the run is refused above the step limit, as it is above the
+memory limit (:mod:`agrosim.scenario.budget`).
 """
 
 from __future__ import annotations
@@ -20,13 +25,19 @@ from scipy.interpolate import PPoly
 
 from agrosim import choices
 from agrosim.choices import Equations
+from agrosim.control.command import INTERPOLANT_BYTES, INTERPOLATION_STEP_S
 from agrosim.engines.base import BatchResult, Case, EngineBase, SimulationResult
 from agrosim.engines.sampling import sample_times
 from agrosim.errors import ScenarioError, SimulationError
 from agrosim.physics.drives import drive_torque
 from agrosim.physics.dynamics import terms
 from agrosim.physics.kinematics import forward
-from agrosim.plan import as_plan
+from agrosim.plan import Outline, as_plan
+from agrosim.scenario.budget import check_memory, check_steps
+
+SAMPLE_OUT_BYTES = 1000
+"""Memory per output sample [bytes]: the result's arrays, the command and P sampled there, the
+solver's output at the sample and the summary's temporaries."""
 
 
 @dataclass
@@ -53,10 +64,36 @@ class AnalyticEngine(EngineBase):
         """Every case one after the other (this engine is the reference, not the fast one)."""
         return BatchResult.from_results([self.simulate(c) for c in cases])
 
+    def predicted_steps(self, plan: Outline) -> float:
+        """Steps DOP853 will need, at least about: |λ| (T + tail) / radians per step."""
+        return plan.modes.fastest_rate_per_s * plan.end_time_s / choices.ADAPTIVE_RADIANS_PER_STEP
+
+    def memory_bytes(self, plan: Outline) -> float:
+        """Estimated peak memory of one run [bytes].
+
+        Per sample, and per node of the largest piece's command interpolant.
+        """
+        edges = [0.0, *[b for b in plan.reference.breakpoints_s if b < plan.end_time_s]]
+        edges.append(plan.end_time_s)
+        longest = max(hi - lo for lo, hi in itertools.pairwise(edges))
+        nsample = plan.end_time_s / self.sample_period_s + 1
+        return nsample * SAMPLE_OUT_BYTES + (longest / INTERPOLATION_STEP_S + 4) * INTERPOLANT_BYTES
+
     def simulate(self, case: Case) -> SimulationResult:
         """Simulate one case; returns its time series."""
         plan = as_plan(case)
         s = plan.scenario
+        modes = plan.modes
+        check_steps(
+            self.predicted_steps(plan),
+            f"the adaptive analytic engine on {s.name} (fastest mode |λ| = "
+            f"{modes.fastest_rate_per_s:.4g} 1/s over {plan.end_time_s:.4g} s)",
+        )
+        check_memory(
+            self.memory_bytes(plan),
+            f"the adaptive analytic engine on {s.name} "
+            f"({plan.end_time_s / self.sample_period_s + 1:,.0f} samples)",
+        )
         arm, k, c = plan.arm, plan.stiffness_nm_per_rad, plan.damping_nms_per_rad
         if self.equations == "printed" and s.payload_kg:
             raise ScenarioError(

@@ -8,9 +8,10 @@ Both accept scenarios too, planned on the shipped model.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import threading
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, Protocol, runtime_checkable
+from typing import Any, ClassVar, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -19,6 +20,7 @@ from agrosim.plan import Plan
 from agrosim.scenario import Scenario
 
 Array = NDArray[np.float64]
+T = TypeVar("T")
 Case = Scenario | Plan
 """What an engine takes: a scenario (planned on the shipped model) or a plan."""
 
@@ -112,6 +114,21 @@ class BatchResult:
             np.array([r.max_norm_error_m(r.duration_s) for r in results]),
         )
 
+    @classmethod
+    def merge(cls, parts: Sequence[tuple[Sequence[int], BatchResult]], n: int) -> BatchResult:
+        """One result of ``n`` cases from parts, each with the case indices it holds."""
+        if len(parts) == 1 and list(parts[0][0]) == list(range(n)):
+            return parts[0][1]
+        out = cls(np.empty(n), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty(n))
+        for idx, r in parts:
+            rows = np.asarray(idx, dtype=int)
+            out.duration_s[rows] = r.duration_s
+            out.max_abs_error_motion_m[rows] = r.max_abs_error_motion_m
+            out.max_abs_error_all_m[rows] = r.max_abs_error_all_m
+            out.final_error_m[rows] = r.final_error_m
+            out.max_norm_error_motion_m[rows] = r.max_norm_error_motion_m
+        return out
+
 
 @runtime_checkable
 class Engine(Protocol):
@@ -146,3 +163,46 @@ class EngineBase:
 
     def close(self) -> None:
         """Release what the engine holds (thread pools); it stays usable."""
+
+
+_worker: threading.Thread | None = None
+"""The thread of the last :func:`run_interruptible` call (it may outlive an interrupt)."""
+WAIT_S = 0.05
+"""How often a waiting thread wakes to let signal handlers run [s]."""
+
+
+def run_interruptible(fn: Callable[[], T]) -> T:
+    """Run ``fn``, a long call into compiled code, in a worker thread and wait for its result.
+
+    Python runs signal handlers only in the main thread and only between bytecodes, so a long
+    ``mujoco.rollout`` or numba kernel called directly would hold off Ctrl-C (and the command
+    line's SIGTERM handler) until it returns. Both release the GIL, so here the caller waits in
+    short joins during which handlers run: an interrupt propagates at once, the worker (which
+    only fills arrays its caller allocated) finishes on its own, and the command line exits the
+    process. A call that starts while an interrupted worker still runs waits for it first: the
+    kernels must not run twice at once.
+    """
+    global _worker
+    while _worker is not None and _worker.is_alive():
+        _worker.join(WAIT_S)
+    box: dict[str, Any] = {}
+
+    def target() -> None:
+        try:
+            box["value"] = fn()
+        except BaseException as exc:  # handed to the waiting thread
+            box["error"] = exc
+
+    worker = threading.Thread(target=target, name="agrosim-engine", daemon=True)
+    _worker = worker
+    worker.start()
+    while worker.is_alive():
+        worker.join(WAIT_S)
+    if "error" in box:
+        raise box["error"]
+    return box["value"]
+
+
+def worker_running() -> bool:
+    """Whether an engine's worker thread is still running (after an interrupt)."""
+    return _worker is not None and _worker.is_alive()

@@ -9,13 +9,17 @@ error at variant III's speeds).
 One case or many, every step runs in one multithreaded ``mujoco.rollout`` call with
 precomputed controls (cases that differ in drives or payload are separate ``MjModel`` copies
 edited in place, same size signature); P is read from the ``framepos`` sensor of site ``P``.
+
+The step is checked against the fastest mode of each plan (:mod:`agrosim.engines.stepping`):
+the default 0.25 ms is refined where the arm needs it, a step the user gave is refused if it is
+too large. Before anything is allocated the run's memory is estimated and checked
+(:mod:`agrosim.scenario.budget`).
 """
 
 from __future__ import annotations
 
 import copy
 import math
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
@@ -26,17 +30,34 @@ from mujoco import rollout
 
 from agrosim import choices
 from agrosim.choices import ControlTiming, Integrator
-from agrosim.engines.base import BatchResult, Case, EngineBase, SimulationResult
+from agrosim.control.command import KEPT_BYTES, sampling_bytes
+from agrosim.engines.base import (
+    BatchResult,
+    Case,
+    EngineBase,
+    SimulationResult,
+    run_interruptible,
+)
 from agrosim.engines.sampling import sample_times, steps_per_sample
+from agrosim.engines.stepping import Step, choose_step
 from agrosim.errors import SimulationError
 from agrosim.model import ArmParameters, compiled
 from agrosim.physics.drives import configure_mujoco
-from agrosim.plan import Plan, as_plan
+from agrosim.plan import Outline, Plan, as_outline, as_plan
+from agrosim.scenario.budget import FLOAT_BYTES, available_cores, check_memory, check_threads
+
+SAMPLE_OUT_BYTES = 800
+"""Memory per output sample of one case's time series [bytes]: the result's 13 float64, the
+commanded P and angles sampled there (:data:`~agrosim.control.command.SAMPLE_BYTES`) and the
+summary's temporaries."""
+BATCH_SAMPLE_BYTES = 160
+"""Memory per output sample per case of a batch's maxima [bytes]: the commanded P and five
+(…, 3) float64 temporaries of the error."""
 
 
 def default_threads() -> int:
-    """One rollout thread per core."""
-    return os.cpu_count() or 1
+    """One rollout thread per core this process may use."""
+    return available_cores()
 
 
 @dataclass
@@ -44,8 +65,9 @@ class MujocoEngine(EngineBase):
     """MuJoCo stepping the model file; one ``rollout`` call per batch."""
 
     name: ClassVar[str] = "mujoco"
-    timestep_s: float = choices.MUJOCO_TIMESTEP_S
-    """Integration step [s]."""
+    timestep_s: float | None = None
+    """Integration step [s]; ``None``: :data:`~agrosim.choices.MUJOCO_TIMESTEP_S`, refined for
+    a plan whose fastest mode needs it. A step given here is checked and never changed."""
     integrator: Integrator = choices.DEFAULT_INTEGRATOR
     """MuJoCo integrator."""
     sample_period_s: float = choices.SAMPLE_PERIOD_S
@@ -53,16 +75,51 @@ class MujocoEngine(EngineBase):
     control_timing: ControlTiming = choices.DEFAULT_CONTROL_TIMING
     """``midpoint`` (default) or ``start`` of each step for the held command."""
     nthread: int | None = None
-    """Rollout threads (default one per core)."""
+    """Rollout threads (default one per core; at most the cores this process may use)."""
+    check_step: bool = True
+    """Check (or, by default, choose) the step against each plan's fastest mode. ``False``
+    integrates with the step as given, for studies of what a too-large step does."""
     _pool: rollout.Rollout | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         choices.INTEGRATOR.check(self.integrator)
         choices.CONTROL_TIMING.check(self.control_timing)
-        steps_per_sample(self.sample_period_s, self.timestep_s)
+        steps_per_sample(self.sample_period_s, self.default_step_s)
+        if self.nthread is not None:
+            check_threads(self.nthread, "rollout threads")
 
-    def describe(self) -> str:  # noqa: D102
-        return f"{self.integrator}, step {self.timestep_s * 1e3:g} ms"
+    @property
+    def default_step_s(self) -> float:
+        """The step given, or the engine's default [s]."""
+        return self.timestep_s if self.timestep_s is not None else choices.MUJOCO_TIMESTEP_S
+
+    def describe(self, timestep_s: float | None = None) -> str:
+        """One line naming the method and its step (``timestep_s``, else the default)."""
+        step = timestep_s if timestep_s is not None else self.default_step_s
+        return f"{self.integrator}, step {step * 1e3:.4g} ms"
+
+    def step_for(self, case: Case | Outline) -> Step:
+        """The step this engine takes for ``case`` (:func:`~agrosim.engines.stepping.choose_step`).
+
+        Raises:
+            LimitError: the step given is too large for the plan's fastest mode.
+        """
+        plan = as_outline(case)
+        rate = (
+            choices.MUJOCO_RK4_MAX_STEP_RATE
+            if self.integrator == "RK4"
+            else choices.MUJOCO_FIRST_ORDER_MAX_STEP_RATE
+        )
+        if not self.check_step:
+            return Step(self.default_step_s, self.default_step_s, 0.0, rate)
+        return choose_step(
+            plan,
+            self.timestep_s,
+            choices.MUJOCO_TIMESTEP_S,
+            rate,
+            self.sample_period_s,
+            f"MuJoCo's {self.integrator}",
+        )
 
     @property
     def threads(self) -> int:
@@ -83,15 +140,17 @@ class MujocoEngine(EngineBase):
     def simulate(self, case: Case) -> SimulationResult:
         """Simulate one case; returns its time series."""
         plan = as_plan(case)
-        run = self._run([plan], single=True)
+        step = self.step_for(plan)
+        run = self._run([plan], step.timestep_s, single=True)
         stride = run.stride
         q = np.vstack([plan.q0, run.state[0, stride - 1 : run.nstep - 1 : stride, 1:4]])
-        p = run.sensordata[0, ::stride, :3]
+        p = run.sensordata[0, ::stride, :3].copy()  # not a view: the step buffers can go
         t_out = run.t_samples
         q_cmd, _ = plan.command.sample(t_out)
         settings = {
             "integrator": self.integrator,
-            "timestep_s": self.timestep_s,
+            "timestep_s": step.timestep_s,
+            "timestep_refined": step.refined,
             "sample_period_s": self.sample_period_s,
             "control_timing": self.control_timing,
             **plan.drive_settings(),
@@ -110,9 +169,21 @@ class MujocoEngine(EngineBase):
         )
 
     def simulate_batch(self, cases: Sequence[Case]) -> BatchResult:
-        """Simulate every case in one ``rollout`` call; returns the error maxima."""
+        """Simulate every case, one ``rollout`` call per step size; returns the error maxima.
+
+        Cases whose fastest mode needs a finer step than the default run in a call of their
+        own, so every case's numbers are those of its own single run.
+        """
         plans = [as_plan(c) for c in cases]
-        run = self._run(plans, single=False)
+        steps = [self.step_for(p).timestep_s for p in plans]
+        groups: dict[float, list[int]] = {}
+        for i, dt in enumerate(steps):
+            groups.setdefault(dt, []).append(i)
+        parts = [(idx, self._maxima([plans[i] for i in idx], dt)) for dt, idx in groups.items()]
+        return BatchResult.merge(parts, len(plans))
+
+    def _maxima(self, plans: list[Plan], dt: float) -> BatchResult:
+        run = self._run(plans, dt, single=False)
         B = len(plans)
         ends = np.array([p.end_time_s for p in plans])
         T = np.array([p.duration_s for p in plans])
@@ -129,16 +200,42 @@ class MujocoEngine(EngineBase):
         norm = np.where(in_motion, np.linalg.norm(e, axis=-1), 0.0).max(axis=1)
         return BatchResult(T, motion, total, final, norm)
 
-    def _run(self, plans: list[Plan], single: bool) -> _Run:
-        dt = self.timestep_s
+    def memory_bytes(
+        self, plans: Sequence[Outline], timestep_s: float, single: bool
+    ) -> tuple[float, int, int]:
+        """(estimated peak memory [bytes], steps, samples) of one rollout call over ``plans``.
+
+        Per case and step: the controls (6 float64), MuJoCo's full physics state and the sensor
+        readings, and the command's half-step grid each case keeps; the block being sampled and
+        a case's controls while they are built; then the outputs per sample
+        (tests/test_budget.py checks the estimate against ``tracemalloc``).
+        """
+        stride = steps_per_sample(self.sample_period_s, timestep_s)
+        end = max(p.end_time_s for p in plans)
+        nsample = math.floor(end / self.sample_period_s + 1e-9) + 1
+        nstep = (nsample - 1) * stride + 1
+        m = compiled(plans[0].model_file)
+        nstate = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        B = len(plans)
+        per_step = FLOAT_BYTES * (6 + nstate + m.nsensordata) + 2 * KEPT_BYTES
+        building = sampling_bytes(2 * nstep + 1) + nstep * 6 * FLOAT_BYTES
+        outputs = nsample * (SAMPLE_OUT_BYTES if single else B * BATCH_SAMPLE_BYTES)
+        return B * nstep * per_step + max(building, outputs), nstep, nsample
+
+    def _run(self, plans: list[Plan], dt: float, single: bool) -> _Run:
+        need, nstep, nsample = self.memory_bytes(plans, dt, single)
+        B = len(plans)
+        check_memory(
+            need,
+            f"MuJoCo on {B} case{'s' if B != 1 else ''} ({nstep:,} steps of {dt:.4g} s"
+            f"{' each' if B != 1 else ''}, {nsample:,} samples)",
+        )
         stride = steps_per_sample(self.sample_period_s, dt)
         ends = np.array([p.end_time_s for p in plans])
         t_samples = sample_times(float(ends.max()), self.sample_period_s)
-        nsample = t_samples.size
         # One step more than the samples need: the framepos sensor reads P before each step, so
         # the last sample's P comes from the extra step's sensor reading.
-        nstep = (nsample - 1) * stride + 1
-        B = len(plans)
+        assert nstep == (t_samples.size - 1) * stride + 1
         models = []
         controls = np.empty((B, nstep, 6))
         states0: np.ndarray | None = None
@@ -165,19 +262,24 @@ class MujocoEngine(EngineBase):
         mujoco.set_mju_user_warning(lambda _msg: None)  # reported below, as one line
         try:
             if single:
-                rollout.rollout(
-                    models, datas, states0, controls, state=state, sensordata=sensordata
+                run_interruptible(
+                    lambda: rollout.rollout(
+                        models, datas, states0, controls, state=state, sensordata=sensordata
+                    )
                 )
             else:
-                self.pool().rollout(
-                    models,
-                    datas,
-                    states0,
-                    controls,
-                    state=state,
-                    sensordata=sensordata,
-                    nstep=nstep,
-                    skip_checks=True,
+                pool = self.pool()
+                run_interruptible(
+                    lambda: pool.rollout(
+                        models,
+                        datas,
+                        states0,
+                        controls,
+                        state=state,
+                        sensordata=sensordata,
+                        nstep=nstep,
+                        skip_checks=True,
+                    )
                 )
         finally:
             mujoco.set_mju_user_warning(previous)
@@ -312,8 +414,7 @@ def _check(
         when = f" at t = {where['t']:.6g} s" if where else ""
         name = sorted(warnings)[0] if warnings else "a non-finite state"
         cause = (
-            "the simulation went unstable: the step is too large for the drives' stiffness and "
-            "damping; reduce --timestep"
+            f"the simulation went unstable with a step of {timestep_s:.4g} s"
             if name in ("mjWARN_BADQACC", "a non-finite state")
             else "the simulation is not trustworthy"
         )
@@ -322,6 +423,6 @@ def _check(
         raise SimulationError("MuJoCo warned during the batch; the results are not trustworthy")
     s = plans[where["case"]].scenario
     raise SimulationError(
-        f"case {where['case']} ({s.name}) went unstable in MuJoCo at t = {where['t']:.6g} s; "
-        "the step is too large for its drives' stiffness and damping"
+        f"{s.name} went unstable in MuJoCo at t = {where['t']:.6g} s with a step of "
+        f"{timestep_s:.4g} s"
     )

@@ -6,6 +6,10 @@ command at each step's start, middle and end), so the scheme is fourth-order. Ca
 in path, speed, stiffness, damping and its reading, and payload; each case stops counting at its
 own end time T + tail. A batch keeps only the error maxima, never every time series, so memory
 grows with the batch size, not with the number of batches; a single case keeps its time series.
+
+The step is chosen or checked against each plan's fastest mode (:mod:`agrosim.engines.stepping`,
+:data:`agrosim.choices.RK4_MAX_STEP_RATE`) and the run's memory checked before anything is
+allocated (:mod:`agrosim.scenario.budget`). The kernel runs on ``nthread`` numba threads.
 """
 
 from __future__ import annotations
@@ -15,20 +19,32 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import ClassVar
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from agrosim import choices
 from agrosim.choices import Equations
+from agrosim.control.command import KEPT_BYTES, sampling_bytes
 from agrosim.engines import kernel
-from agrosim.engines.base import BatchResult, Case, EngineBase, SimulationResult
+from agrosim.engines.base import (
+    BatchResult,
+    Case,
+    EngineBase,
+    SimulationResult,
+    run_interruptible,
+)
 from agrosim.engines.sampling import sample_times, steps_per_sample
+from agrosim.engines.stepping import Step, choose_step
 from agrosim.errors import ScenarioError, SimulationError
 from agrosim.model import ArmParameters
 from agrosim.physics.kinematics import forward
-from agrosim.plan import Plan, as_plan
+from agrosim.plan import Outline, Plan, as_outline, as_plan
+from agrosim.scenario.budget import FLOAT_BYTES, check_memory, check_threads
 
 Array = NDArray[np.float64]
+SAMPLE_OUT_BYTES = 800
+"""Memory per output sample of one case's time series [bytes] (as for MuJoCo)."""
 
 
 @dataclass
@@ -38,30 +54,64 @@ class Rk4Engine(EngineBase):
     name: ClassVar[str] = "analytic-rk4"
     equations: Equations = choices.DEFAULT_EQUATIONS
     """``derived`` (verified) or ``printed`` eqs (1)–(3)."""
-    timestep_s: float = choices.RK4_TIMESTEP_S
-    """RK4 step [s]. Halving it changes the Table 1 maxima by 9e-8 relative (measured); the
-    engine agrees with MuJoCo to < 1e-5 relative (tests/test_batch.py)."""
+    timestep_s: float | None = None
+    """RK4 step [s]; ``None``: :data:`~agrosim.choices.RK4_TIMESTEP_S`, refined for a plan whose
+    fastest mode needs it. Halving the default changes the Table 1 maxima by 9e-8 relative
+    (measured); the engine agrees with MuJoCo to < 1e-5 relative (tests/test_batch.py)."""
     sample_period_s: float = choices.SAMPLE_PERIOD_S
     """Spacing of the samples the maxima are taken over [s] — the same grid as the other
     engines', so that their maxima are comparable."""
+    nthread: int | None = None
+    """numba threads of the kernel (default: numba's, one per core)."""
+    check_step: bool = True
+    """Check (or choose) the step against each plan's fastest mode (see
+    :class:`~agrosim.engines.mujoco.MujocoEngine`)."""
 
     def __post_init__(self) -> None:
         choices.EQUATIONS.check(self.equations)
-        steps_per_sample(self.sample_period_s, self.timestep_s)
+        steps_per_sample(self.sample_period_s, self.default_step_s)
+        if self.nthread is not None:
+            check_threads(self.nthread, "kernel threads")
 
-    def describe(self) -> str:  # noqa: D102
-        return f"RK4 (numba), step {self.timestep_s * 1e3:g} ms, {self.equations} equations"
+    @property
+    def default_step_s(self) -> float:
+        """The step given, or the engine's default [s]."""
+        return self.timestep_s if self.timestep_s is not None else choices.RK4_TIMESTEP_S
+
+    def describe(self, timestep_s: float | None = None) -> str:
+        """One line naming the method, its step (``timestep_s``, else the default), equations."""
+        step = timestep_s if timestep_s is not None else self.default_step_s
+        return f"RK4 (numba), step {step * 1e3:.4g} ms, {self.equations} equations"
+
+    def step_for(self, case: Case | Outline) -> Step:
+        """The step this engine takes for ``case`` (:func:`~agrosim.engines.stepping.choose_step`).
+
+        Raises:
+            LimitError: the step given is too large for the plan's fastest mode.
+        """
+        if not self.check_step:
+            return Step(self.default_step_s, self.default_step_s, 0.0, choices.RK4_MAX_STEP_RATE)
+        return choose_step(
+            as_outline(case),
+            self.timestep_s,
+            choices.RK4_TIMESTEP_S,
+            choices.RK4_MAX_STEP_RATE,
+            self.sample_period_s,
+            "the RK4 engine",
+        )
 
     def simulate(self, case: Case) -> SimulationResult:
         """Simulate one case; returns its time series."""
         plan = as_plan(case)
-        run = self._run([plan], record=True)
+        step = self.step_for(plan)
+        run = self._run([plan], step.timestep_s, record=True)
         t = run.t_samples
         q = run.q_samples[0]
         q_cmd, _ = plan.command.sample(t)
         settings = {
             "method": "RK4",
-            "timestep_s": self.timestep_s,
+            "timestep_s": step.timestep_s,
+            "timestep_refined": step.refined,
             "equations": self.equations,
             "sample_period_s": self.sample_period_s,
             **plan.drive_settings(),
@@ -79,29 +129,55 @@ class Rk4Engine(EngineBase):
         )
 
     def simulate_batch(self, cases: Sequence[Case]) -> BatchResult:
-        """Simulate every case at once; returns the error maxima."""
+        """Simulate every case, one kernel call per step size; returns the error maxima."""
         plans = [as_plan(c) for c in cases]
-        run = self._run(plans, record=False)
-        return BatchResult(
-            np.array([p.duration_s for p in plans]),
-            run.motion,
-            run.total,
-            run.final,
-            run.norm,
-        )
+        groups: dict[float, list[int]] = {}
+        for i, p in enumerate(plans):
+            groups.setdefault(self.step_for(p).timestep_s, []).append(i)
+        parts = []
+        for dt, idx in groups.items():
+            group = [plans[i] for i in idx]
+            run = self._run(group, dt, record=False)
+            durations = np.array([p.duration_s for p in group])
+            parts.append((idx, BatchResult(durations, run.motion, run.total, run.final, run.norm)))
+        return BatchResult.merge(parts, len(plans))
 
-    def _run(self, plans: list[Plan], record: bool) -> _Run:
+    def memory_bytes(
+        self, plans: Sequence[Outline], timestep_s: float, record: bool
+    ) -> tuple[float, int, int]:
+        """(estimated peak memory [bytes], steps, samples) of one kernel call over ``plans``.
+
+        Per case and half step: the command (θ_cmd, θ̇_cmd) the kernel reads and the grid each
+        case keeps; the grid being built; the commanded P and, for a time series, the samples
+        (tests/test_budget.py checks the estimate against ``tracemalloc``).
+        """
+        stride = steps_per_sample(self.sample_period_s, timestep_s)
+        end = max(p.end_time_s for p in plans)
+        nsample = math.floor(end / self.sample_period_s + 1e-9) + 1
+        nstep = (nsample - 1) * stride
+        B = len(plans)
+        per_case = (2 * nstep + 1) * 2 * KEPT_BYTES + nsample * 3 * FLOAT_BYTES
+        building = sampling_bytes(2 * nstep + 1)
+        outputs = nsample * SAMPLE_OUT_BYTES if record else 0
+        return B * per_case + max(building, outputs), nstep, nsample
+
+    def _run(self, plans: list[Plan], dt: float, record: bool) -> _Run:
         B = len(plans)
         if self.equations == "printed" and any(p.scenario.payload_kg for p in plans):
             raise ScenarioError(
                 "the printed equations (1)-(3) assume the paper's links; use the derived "
                 "equations with a payload"
             )
-        dt = self.timestep_s
+        need, nstep, nsample = self.memory_bytes(plans, dt, record)
+        check_memory(
+            need,
+            f"the RK4 engine on {B} case{'s' if B != 1 else ''} ({nstep:,} steps of {dt:.4g} s"
+            f"{' each' if B != 1 else ''}, {nsample:,} samples)",
+        )
         stride = steps_per_sample(self.sample_period_s, dt)
         ends = np.array([p.end_time_s for p in plans])
         t_samples = sample_times(float(ends.max()), self.sample_period_s)
-        nstep = (t_samples.size - 1) * stride
+        assert nstep == (t_samples.size - 1) * stride
         nhalf = 2 * nstep + 1  # RK4 stage times: every half step
         params = np.empty((B, kernel.N_PARAMS))
         q0 = np.empty((B, 3))
@@ -124,29 +200,37 @@ class Rk4Engine(EngineBase):
         norm = np.zeros(B)
         diverged = np.empty(B)
         q_samples = np.zeros((B, t_samples.size, 3)) if record else np.zeros((1, 1, 3))
-        kernel.integrate(
-            params,
-            q0,
-            q_cmd,
-            qd_cmd,
-            p_cmd,
-            dt,
-            stride,
-            self.equations == "printed",
-            motion,
-            total,
-            final,
-            norm,
-            diverged,
-            record,
-            q_samples,
-        )
+        printed = self.equations == "printed"
+        nthread = self.nthread
+
+        def integrate() -> None:
+            if nthread is not None:
+                numba.set_num_threads(nthread)  # per calling thread
+            kernel.integrate(
+                params,
+                q0,
+                q_cmd,
+                qd_cmd,
+                p_cmd,
+                dt,
+                stride,
+                printed,
+                motion,
+                total,
+                final,
+                norm,
+                diverged,
+                record,
+                q_samples,
+            )
+
+        run_interruptible(integrate)
         bad = np.flatnonzero(diverged >= 0)
         if bad.size:
             i = int(bad[0])
             raise SimulationError(
-                f"case {i} ({plans[i].scenario.name}) diverged at t = {diverged[i]:.6g} s: the "
-                f"RK4 step {dt:g} s is too large for its drives' stiffness and damping"
+                f"{plans[i].scenario.name} diverged in the RK4 engine at t = "
+                f"{diverged[i]:.6g} s with a step of {dt:.4g} s"
             )
         return _Run(t_samples, motion, total, final, norm, q_samples)
 

@@ -26,7 +26,8 @@ def steps_per_sample(sample_period_s: float, timestep_s: float) -> int:
     stride = round(ratio)
     if stride < 1 or abs(ratio - stride) > 1e-9 * ratio:
         raise ScenarioError(
-            f"sample period {sample_period_s:g} s must be a whole multiple of the "
-            f"timestep {timestep_s:g} s"
+            f"timestep = {timestep_s:g} s must divide the {sample_period_s:g} s sample period "
+            f"into whole steps: use {sample_period_s:g} s / n, e.g. {sample_period_s / 4:g} or "
+            f"{sample_period_s / 8:g} s"
         )
     return stride

@@ -42,7 +42,9 @@ def static_equilibrium(
         q = q - step
         if np.max(np.abs(step)) < 1e-15:  # converged to rounding (stiff drives: f ~ k·eps)
             return q
+    shown = ", ".join(f"{x:.4g}" for x in np.ravel(q_cmd)[:3])
     raise SimulationError(
-        f"static equilibrium for command {q_cmd.tolist()} rad did not converge; "
-        f"is the stiffness {k.tolist()} N·m/rad too low to hold the arm against gravity?"
+        f"the drives (k = {', '.join(f'{x:g}' for x in k)} N·m/rad) cannot hold the arm at rest "
+        f"against gravity at θ_cmd = ({shown}) rad: its static equilibrium does not converge; "
+        "use stiffer drives or a smaller payload"
     )

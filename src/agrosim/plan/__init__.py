@@ -6,6 +6,6 @@ May import :mod:`agrosim.control`, :mod:`agrosim.scenario`, :mod:`agrosim.physic
 
 from __future__ import annotations
 
-from agrosim.plan.plan import Plan, as_plan, build_plan
+from agrosim.plan.plan import Outline, Plan, as_outline, as_plan, build_plan, outline
 
-__all__ = ["Plan", "as_plan", "build_plan"]
+__all__ = ["Outline", "Plan", "as_outline", "as_plan", "build_plan", "outline"]

@@ -8,6 +8,7 @@ Engines read a plan; they never call back into the checks, the kinematics or the
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -15,20 +16,25 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from agrosim.control.command import DriveCommand, build_command
+from agrosim.control.command import DriveCommand, build_command, command_bytes
 from agrosim.control.compensation import effective_drive
 from agrosim.model import ArmParameters, load_parameters
 from agrosim.model.files import resolve
 from agrosim.physics.equilibrium import static_equilibrium
+from agrosim.plan.path_modes import PathModes, path_modes
 from agrosim.scenario import LinePath, Scenario
+from agrosim.scenario.budget import check_memory
 from agrosim.scenario.path import Reference
 
 Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True, eq=False)
-class Plan:
-    """Everything an engine needs to simulate one scenario."""
+class Outline:
+    """What a plan is made of before its command is built (:func:`outline`).
+
+    Enough to choose a step and to estimate a run's cost.
+    """
 
     scenario: Scenario
     """What is simulated."""
@@ -45,10 +51,6 @@ class Plan:
     """Drive stiffness the engines simulate per joint (feedback: its equivalent) [N·m/rad]."""
     damping_nms_per_rad: Array
     """Drive damping the engines simulate, per joint [N·m·s/rad]."""
-    command: DriveCommand
-    """θ_cmd(t), θ̇_cmd(t)."""
-    q0: Array = field(repr=False)
-    """Link angles at rest at t = 0 [rad]: static equilibrium, or the command (undeflected)."""
 
     @property
     def path(self) -> LinePath:
@@ -65,6 +67,34 @@ class Plan:
         """End of the simulated interval, T + tail [s]."""
         return self.duration_s + self.scenario.tail_s
 
+    @functools.cached_property
+    def modes(self) -> PathModes:
+        """The plant's fastest linearised mode and its static deflection along the path.
+
+        What the engines choose or check their step against (:mod:`agrosim.plan.path_modes`).
+        """
+        k, c = self.stiffness_nm_per_rad, self.damping_nms_per_rad
+        path = self.path
+        return path_modes(
+            self.arm,
+            (k[0], k[1], k[2]),
+            (c[0], c[1], c[2]),
+            path.start_m,
+            path.end_m,
+            self.reference.branch,
+            self.scenario.damper,
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class Plan(Outline):
+    """Everything an engine needs to simulate one scenario."""
+
+    command: DriveCommand
+    """θ_cmd(t), θ̇_cmd(t)."""
+    q0: Array = field(repr=False)
+    """Link angles at rest at t = 0 [rad]: static equilibrium, or the command (undeflected)."""
+
     def p_cmd(self, t: Array) -> Array:
         """The commanded point P at times ``t`` [s], ``t.shape + (3,)`` [m]."""
         return self.path.evaluate(t)[0]
@@ -80,6 +110,21 @@ class Plan:
         }
 
 
+def outline(scenario: Scenario, model: str | Path | None = None) -> Outline:
+    """``scenario`` checked against the arm of ``model``, its plant and drive resolved.
+
+    Raises:
+        WorkspaceError: IK cannot follow the path.
+        ModelError: the model file is missing or malformed.
+    """
+    model_file = resolve(model)
+    nominal = load_parameters(model_file)
+    scenario.check(nominal)
+    arm = nominal.with_payload(scenario.payload_kg) if scenario.payload_kg else nominal
+    k, c = effective_drive(scenario, nominal)
+    return Outline(scenario, scenario.motion, model_file, nominal, arm, k, c)
+
+
 def build_plan(scenario: Scenario, model: str | Path | None = None) -> Plan:
     """Check ``scenario`` against the arm of ``model`` and build its plan.
 
@@ -87,19 +132,25 @@ def build_plan(scenario: Scenario, model: str | Path | None = None) -> Plan:
         WorkspaceError: IK cannot follow the path.
         ModelError: the model file is missing or malformed.
         SimulationError: the arm cannot be held at rest (static equilibrium fails).
+        LimitError: building the command would need more memory than the limit
+            (:mod:`agrosim.scenario.budget`).
     """
-    model_file = resolve(model)
-    nominal = load_parameters(model_file)
-    scenario.check(nominal)
-    arm = nominal.with_payload(scenario.payload_kg) if scenario.payload_kg else nominal
-    k, c = effective_drive(scenario, nominal)
-    reference = scenario.motion
-    command = build_command(scenario, nominal, str(model_file.resolve()), reference)
+    check_memory(command_bytes(scenario), f"the drive command of {scenario.name}")
+    o = outline(scenario, model)
+    command = build_command(scenario, o.nominal, str(o.model_file.resolve()), o.reference)
     rest = command.at_rest()
-    q0 = static_equilibrium(arm, rest, k) if scenario.initial == "equilibrium" else rest
-    return Plan(scenario, reference, model_file, nominal, arm, k, c, command, q0)
+    k = o.stiffness_nm_per_rad
+    q0 = static_equilibrium(o.arm, rest, k) if scenario.initial == "equilibrium" else rest
+    return Plan(
+        scenario, o.reference, o.model_file, o.nominal, o.arm, k, o.damping_nms_per_rad, command, q0
+    )
 
 
 def as_plan(case: Scenario | Plan, model: str | Path | None = None) -> Plan:
     """``case`` if it is a plan, else its plan on ``model``."""
     return case if isinstance(case, Plan) else build_plan(case, model)
+
+
+def as_outline(case: Scenario | Outline, model: str | Path | None = None) -> Outline:
+    """``case`` if it is an outline (or a plan), else its outline on ``model``."""
+    return case if isinstance(case, Outline) else outline(case, model)

@@ -1,0 +1,114 @@
+"""What step each engine needs: the measurements behind the step criteria in agrosim.choices.
+
+Run: ``python validation/step_accuracy.py``.
+
+1. Fixed steps. For stiff and strongly damped arms (variant III's path, 0.1 s tail) each
+   fixed-step method runs at h·|λ| ≈ 0.5, 0.25, 0.125 (|λ| the fastest linearised eigenvalue
+   along the path, :attr:`agrosim.plan.Plan.modes`), and its error time series is compared,
+   pointwise, with the batched RK4 engine at h·|λ| ≈ 0.03 (8× below 0.25): the gap relative to
+   max |Δp|. The criteria (``RK4_MAX_STEP_RATE``, ``MUJOCO_RK4_MAX_STEP_RATE``) are the largest
+   h·|λ| whose worst gap is below 1e-3.
+2. Adaptive steps. DOP853 at the engine's tolerances on variant III for k from 2.5e4 to 1e9
+   N·m/rad (shorter tails for the stiffest): radians of the fastest mode per step, |λ| T / steps,
+   steps counted as right-hand-side evaluations / 12 (DOP853's stages per step). The largest is
+   ``ADAPTIVE_RADIANS_PER_STEP``: a run needs about |λ| T / that many steps, or more.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from agrosim import choices, engines
+from agrosim.plan import build_plan
+from agrosim.scenario import variant
+
+CASES = [
+    {"stiffness_nm_per_rad": 1e6},
+    {"stiffness_nm_per_rad": 1e8},
+    {"stiffness_nm_per_rad": 1e10},
+    {"damping_nms_per_rad": 2e4},
+    {"damping_nms_per_rad": 0.0},
+    {"stiffness_nm_per_rad": 1e8, "damper": "relative"},
+]
+RATES = (0.5, 0.25, 0.125)
+REFERENCE_RATE = 0.03125
+METHODS = {
+    "analytic-rk4": ("analytic-rk4", {}),
+    "MuJoCo RK4": ("mujoco", {}),
+}
+ADAPTIVE = [(2.5e4, 0.5), (1e5, 0.5), (1e6, 0.5), (1e7, 0.5), (1e8, 0.05), (1e9, 0.01)]
+"""(k [N·m/rad], tail [s]) of the adaptive measurements."""
+DOP853_STAGES = 12
+
+
+def step_for(rate: float, lam: float) -> float:
+    """The largest divisor of the sample period with h·|λ| ≤ rate."""
+    period = choices.SAMPLE_PERIOD_S
+    return period / max(1, math.ceil(period * lam / rate))
+
+
+def fixed_steps() -> dict[str, dict[float, float]]:
+    worst: dict[str, dict[float, float]] = {m: dict.fromkeys(RATES, 0.0) for m in METHODS}
+    print("pointwise gap / max |Δp| against the RK4 engine at h·|λ| ≈ 0.03 (variant III)")
+    for kw in CASES:
+        plan = build_plan(variant("III", tail_s=0.1, **kw))
+        lam = plan.modes.fastest_rate_per_s
+        ref = engines.get(
+            "analytic-rk4", timestep_s=step_for(REFERENCE_RATE, lam), check_step=False
+        ).simulate(plan)
+        scale = np.abs(ref.error).max()
+        label = ", ".join(f"{k.split('_')[0]} {v:g}" for k, v in kw.items())
+        print(f"  {label} (|λ| = {lam:.4g} 1/s, max |Δp| = {1e3 * scale:.4g} mm)")
+        for method, (name, options) in METHODS.items():
+            cells = []
+            for rate in RATES:
+                h = step_for(rate, lam)
+                r = engines.get(name, timestep_s=h, check_step=False, **options).simulate(plan)
+                gap = float(np.abs(r.error - ref.error).max() / scale)
+                worst[method][rate] = max(worst[method][rate], gap)
+                cells.append(f"h·|λ| = {h * lam:.3f}: {gap:.2e}")
+            print(f"    {method:13s} " + "   ".join(cells))
+    print("worst gap over the cases:")
+    for method, gaps in worst.items():
+        print(f"  {method:13s} " + "   ".join(f"h·|λ| ≤ {r:g}: {g:.2e}" for r, g in gaps.items()))
+    print(
+        f"criteria: analytic-rk4 {choices.RK4_MAX_STEP_RATE:g} "
+        f"(worst {worst['analytic-rk4'][choices.RK4_MAX_STEP_RATE]:.1e}), MuJoCo RK4 "
+        f"{choices.MUJOCO_RK4_MAX_STEP_RATE:g} "
+        f"(worst {worst['MuJoCo RK4'][choices.MUJOCO_RK4_MAX_STEP_RATE]:.1e})"
+    )
+    return worst
+
+
+def adaptive_steps() -> float:
+    print("DOP853 (rtol 1e-10): radians of the fastest mode per step, variant III")
+    largest = 0.0
+    for k, tail in ADAPTIVE:
+        plan = build_plan(variant("III", stiffness_nm_per_rad=k, tail_s=tail))
+        lam = plan.modes.fastest_rate_per_s
+        t = time.perf_counter()
+        with_limit = engines.get("analytic")
+        from agrosim.scenario.budget import limits
+
+        with limits(adaptive_steps=10**9):
+            r = with_limit.simulate(plan)
+        steps = r.settings["rhs_evaluations"] / DOP853_STAGES
+        per_step = lam * plan.end_time_s / steps
+        largest = max(largest, per_step)
+        print(
+            f"  k = {k:.1e} N·m/rad: |λ| = {lam:.4g} 1/s over {plan.end_time_s:.3f} s, "
+            f"{steps:,.0f} steps, {per_step:.2f} rad per step ({time.perf_counter() - t:.1f} s)"
+        )
+    print(
+        f"largest: {largest:.2f} rad per step (ADAPTIVE_RADIANS_PER_STEP = "
+        f"{choices.ADAPTIVE_RADIANS_PER_STEP:g})"
+    )
+    return largest
+
+
+if __name__ == "__main__":
+    fixed_steps()
+    adaptive_steps()
