@@ -22,7 +22,12 @@ def test_simulate_variant_iii_writes_its_files(tmp_path):
     r = run("simulate", "--variant", "III", "--engine", "mujoco", "--out", str(out))
     assert r.returncode == 0, r.stderr
     assert "max |Δp| during motion" in r.stdout
-    assert sorted(p.name for p in out.iterdir()) == ["errors.png", "summary.json", "timeseries.csv"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        ".agrosim-run.json",  # the manifest: what the folder holds, and which command wrote it
+        "errors.png",
+        "summary.json",
+        "timeseries.csv",
+    ]
     s = json.loads((out / "summary.json").read_text())
     for key in (
         "engine",

@@ -58,6 +58,7 @@ def test_render_writes_video_gif_and_frames_of_the_asked_size(rendered):
 
     out, stdout = rendered
     assert sorted(p.name for p in out.iterdir()) == [
+        ".agrosim-run.json",
         "frame_end.png",
         "frame_middle.png",
         "frame_start.png",

@@ -26,6 +26,7 @@ def test_report_files(study):
     out, summary = study
     names = sorted(p.name for p in out.iterdir())
     assert names == [
+        ".agrosim-run.json",
         "fig2_variant_I.png",
         "fig3_variant_II.png",
         "fig4_variant_III.png",

@@ -83,6 +83,7 @@ def test_sweep_cli_writes_results_and_plots(tmp_path, capsys):
         == 0
     )
     assert sorted(p.name for p in out.iterdir()) == [
+        ".agrosim-run.json",
         "errors_vs_speed.png",
         "heatmap.png",
         "results.csv",
