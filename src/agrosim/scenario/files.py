@@ -57,6 +57,8 @@ def load_scenario(path: str | Path) -> Scenario:
     Raises:
         ScenarioError: the file is missing, not valid TOML, has unknown keys or wrong types.
     """
+    if str(path).strip() == "":
+        raise ScenarioError("scenario file '' is empty; give a TOML file")
     path = Path(path)
     data = read_toml(path, "scenario", SCENARIO_KEYS)
     for key in _STRING_KEYS:
@@ -65,7 +67,7 @@ def load_scenario(path: str | Path) -> Scenario:
                 f"scenario file {str(path)!r}: {key} = {data[key]!r} must be a string"
             )
     try:
-        if "variant" in data:
+        if "variant" in data:  # the variant is the base; the file's other keys override it
             return variant(data.pop("variant"), **data)
         return Scenario(**data)
     except ScenarioError as exc:

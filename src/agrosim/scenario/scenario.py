@@ -192,9 +192,12 @@ def _point(name: str, value: Any) -> tuple[float, float, float]:
     return (float(arr[0]), float(arr[1]), float(arr[2]))
 
 
-def variant(name: str, **overrides: Any) -> Scenario:
-    """Table 1's variant ``I``, ``II`` or ``III`` as a :class:`Scenario`, fields overridable."""
-    if name not in TABLE1_VARIANTS:
+def variant(name: str, /, **overrides: Any) -> Scenario:
+    """Table 1's variant ``I``, ``II`` or ``III`` as a :class:`Scenario`, fields overridable.
+
+    Every field may be overridden, ``name`` (the label, default the variant's) too.
+    """
+    if not isinstance(name, str) or name not in TABLE1_VARIANTS:
         raise ScenarioError(f"variant {name!r} is unknown; use one of {', '.join(TABLE1_VARIANTS)}")
     vmax, amax = TABLE1_VARIANTS[name]
     return Scenario(**{"vmax_mps": vmax, "amax_mps2": amax, "name": name, **overrides})

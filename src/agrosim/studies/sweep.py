@@ -4,10 +4,16 @@ A :class:`SweepGrid` is the Cartesian product of the values given for each param
 sorted by duration and cut into chunks (each chunk one ``simulate_batch`` call, so padding is
 small); chunks run in this process or as tasks on a Dask cluster. Only one row of maxima per case
 is kept.
+
+Before any case runs, the grid is checked (types and shapes of its values, every case's values,
+every path) and its cost estimated: the rows and cases it keeps, and each chunk's buffers at the
+step each case will take (:mod:`agrosim.scenario.budget`). A case that goes unstable is, unless
+``strict``, reported in its row (``status``, maxima NaN) and the sweep goes on.
 """
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import math
 from collections.abc import Callable, Iterator, Sequence
@@ -17,8 +23,9 @@ from typing import Any
 
 from agrosim import choices
 from agrosim.choices import COMPENSATION, DAMPER, ENGINE
-from agrosim.errors import ScenarioError
+from agrosim.errors import ScenarioError, SimulationError
 from agrosim.scenario import TABLE1_END_M, TABLE1_START_M, Scenario, read_toml
+from agrosim.scenario.budget import Limits, check_memory, current, limits
 
 DEFAULT_CHUNK = {"mujoco": 32, "analytic": 8, "analytic-rk4": 64}
 """Cases per chunk: enough to fill every core, small enough to keep a chunk's buffers ~100 MB."""
@@ -34,6 +41,42 @@ VALUE_FIELDS = (
     "compensation",
 )
 """The grid's fields that take a list of scalar values (``start_m``, ``end_m`` take points)."""
+POINT_FIELDS = ("start_m", "end_m")
+"""The grid's fields that take a list of points (x, y, z) [m]."""
+TEXT_FIELDS = ("damper", "compensation")
+"""The listed fields whose values are names (the other listed ones are numbers)."""
+OPTIONAL_FIELDS = ("stiffness_nm_per_rad", "damping_nms_per_rad")
+"""Listed fields whose values may be ``None`` (the model file's value)."""
+CASE_BYTES = 12_000
+"""Memory one case of a grid keeps for the whole sweep [bytes]: its scenario and its result
+row (measured ~7 kB, tests/test_budget.py)."""
+
+
+def _is_number(x: object) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _check_values(name: str, values: object) -> tuple[Any, ...]:
+    """A listed field's values as a tuple, each of the right type (one-line error naming it)."""
+    if isinstance(values, (str, bytes)) or not isinstance(values, (list, tuple)):
+        values = (values,)
+    out: list[Any] = []
+    for v in values:
+        if name in POINT_FIELDS:
+            if not isinstance(v, (list, tuple)) or len(v) != 3 or not all(_is_number(x) for x in v):
+                raise ScenarioError(f"{name} = {v!r}: each point must be 3 numbers x, y, z [m]")
+            out.append(tuple(float(x) for x in v))
+        elif name in TEXT_FIELDS:
+            if not isinstance(v, str):
+                raise ScenarioError(f"{name} = {v!r} must be a name (a string)")
+            out.append(v)
+        elif v is None and name in OPTIONAL_FIELDS:
+            out.append(None)
+        elif not _is_number(v):
+            raise ScenarioError(f"{name} = {v!r} must be a number or a list of numbers")
+        else:
+            out.append(float(v))
+    return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -76,17 +119,73 @@ class SweepGrid:
     """The engine that runs the cases (:func:`agrosim.engines.names`)."""
 
     def __post_init__(self) -> None:
+        for name in (*VALUE_FIELDS, *POINT_FIELDS):
+            values = getattr(self, name)
+            if values is None and name == "amax_mps2":
+                continue
+            values = _check_values(name, values)
+            if len(values) == 0:
+                raise ScenarioError(f"{name} needs at least one value")
+            object.__setattr__(self, name, values)
         if (self.amax_mps2 is None) == (self.amax_ratio is None):
-            raise ScenarioError("give either amax values or --amax-ratio R (a_max = R·v_max)")
+            raise ScenarioError(
+                "give either amax values (amax_mps2, --amax) or a ratio (amax_ratio, "
+                "--amax-ratio R: a_max = R·v_max)"
+            )
+        for name in ("amax_ratio", "tail_s", "controller_mass_scale", "controller_stiffness_scale"):
+            v = getattr(self, name)
+            if v is not None and not _is_number(v):
+                raise ScenarioError(f"{name} = {v!r} must be a number")
         if self.amax_ratio is not None and not (
             math.isfinite(self.amax_ratio) and self.amax_ratio > 0
         ):
             raise ScenarioError(f"amax ratio = {self.amax_ratio!r} 1/s must be finite and > 0")
-        ENGINE.check(self.engine)
-        for name in (*VALUE_FIELDS, "start_m", "end_m"):
+        for choice in (choices.PROFILE, choices.BRANCH, choices.INITIAL, ENGINE):
+            choice.check(getattr(self, choice.name))
+
+    @property
+    def size(self) -> int:
+        """Number of cases (the product of the lengths), without building them."""
+        n = 1
+        for name in (*VALUE_FIELDS, *POINT_FIELDS):
             values = getattr(self, name)
-            if values is not None and len(values) == 0:
-                raise ScenarioError(f"{name} needs at least one value")
+            n *= len(values) if values is not None else 1
+        return n
+
+    def check_heatmap(self, pair: Sequence[str] | None) -> tuple[str, str] | None:
+        """The heat map's two parameters, checked before anything runs.
+
+        ``pair`` (two different swept parameters), or the first two swept ones, or ``None``
+        if fewer than two are swept.
+
+        Raises:
+            ScenarioError: a name is not a swept parameter, or both are the same.
+        """
+        if pair is None:
+            return (self.swept[0], self.swept[1]) if len(self.swept) >= 2 else None
+        a, b = pair
+        swept = ", ".join(self.swept) or "none"
+        for name in (a, b):
+            if name not in self.swept:
+                raise ScenarioError(
+                    f"heat-map parameter {name!r} is not swept (given more than one value); "
+                    f"swept here: {swept}"
+                )
+        if a == b:
+            raise ScenarioError(f"the heat map needs two different parameters, not {a!r} twice")
+        return a, b
+
+    def describe(self, s: Scenario) -> str:
+        """A case by its swept values, for messages: ``v_max = 3.71 m/s, damper = relative``."""
+        parts = []
+        for name in self.swept or ["vmax_mps"]:
+            value = getattr(s, name)
+            if name in POINT_FIELDS:
+                value = "(" + ", ".join(f"{x:g}" for x in value) + ")"
+            elif isinstance(value, float):
+                value = f"{value:g}"
+            parts.append(f"{name} = {value}")
+        return ", ".join(parts)
 
     @property
     def swept(self) -> list[str]:
@@ -136,25 +235,27 @@ GRID_KEYS = {f.name for f in fields(SweepGrid)}
 
 
 def load_grid(path: str | Path) -> SweepGrid:
-    """Read a :class:`SweepGrid` from TOML; lists for swept values, scalars for fixed ones."""
+    """Read a :class:`SweepGrid` from TOML; lists for swept values, scalars for fixed ones.
+
+    A point (``start_m``, ``end_m``) is a list of three numbers, several points a list of such
+    lists.
+
+    Raises:
+        ScenarioError: the file cannot be read or its values have the wrong type or shape, one
+            line naming the file and the key.
+    """
+    if str(path).strip() == "":
+        raise ScenarioError("grid file '' is empty; give a TOML file")
     data = read_toml(path, "grid", GRID_KEYS)
-    for key in VALUE_FIELDS:
-        if key in data and not isinstance(data[key], list):
-            data[key] = [data[key]]
-    for key in ("start_m", "end_m"):
-        if key in data:
-            v = data[key]
-            data[key] = [v] if v and not isinstance(v[0], list) else v
+    for key in POINT_FIELDS:
+        v = data.get(key)
+        if isinstance(v, list) and v and not isinstance(v[0], list):
+            data[key] = [v]  # one point
     try:
-        return SweepGrid(
-            **{  # type: ignore[arg-type]
-                k: tuple(tuple(x) if isinstance(x, list) else x for x in v)
-                if isinstance(v, list)
-                else v
-                for k, v in data.items()
-            }
-        )
-    except TypeError as exc:
+        grid = SweepGrid(**data)
+        grid.cases()  # every case's values checked now, with the file's name
+        return grid
+    except ScenarioError as exc:
         raise ScenarioError(f"grid file {str(path)!r}: {exc}") from None
 
 
@@ -166,10 +267,16 @@ COLUMNS = (
     + [f"max_abs_error_{a}_m" for a in "xyz"]
     + [f"max_abs_error_all_{a}_m" for a in "xyz"]
     + [f"final_error_{a}_m" for a in "xyz"]
-    + ["max_norm_error_m"]
+    + ["max_norm_error_m", "status"]
 )
 """Columns of ``results.csv``: every parameter, then the maxima over the motion and over the
-motion and tail, the error at the end, and the largest distance ‖Δp‖ over the motion."""
+motion and tail, the error at the end, the largest distance ‖Δp‖ over the motion, and the
+case's status (``ok``, ``warning: …`` or ``failed: …``, whose maxima are NaN)."""
+OK = "ok"
+
+
+def _engine_options(engine: str, nthread: int | None) -> dict[str, Any]:
+    return {"nthread": nthread} if nthread is not None and engine != "analytic" else {}
 
 
 def run_chunk(
@@ -178,24 +285,76 @@ def run_chunk(
     model: str | Path | None = None,
     nthread: int | None = None,
     runner: Any = None,
+    strict: bool = True,
+    limits_in_force: Limits | None = None,
 ) -> list[dict[str, Any]]:
     """Simulate one chunk and return its result rows (a Dask task, or a call in process).
 
     ``runner`` is an open engine to reuse (its thread pool); else one is made for this chunk.
+    If the batch fails (a case went unstable), its cases are run one by one: with ``strict``
+    the first failing case raises, naming its values; else each failure is its row's status.
+    ``limits_in_force`` are the client's limits, for a task that runs in another process.
     """
+    with limits(
+        limits_in_force.memory_bytes if limits_in_force else None,
+        limits_in_force.adaptive_steps if limits_in_force else None,
+    ):
+        return _run_chunk(engine, indexed_cases, model, nthread, runner, strict)
+
+
+def _run_chunk(
+    engine: str,
+    indexed_cases: list[tuple[int, Scenario]],
+    model: str | Path | None,
+    nthread: int | None,
+    runner: Any,
+    strict: bool,
+) -> list[dict[str, Any]]:
     from agrosim.engines import get
+    from agrosim.engines.base import BatchResult
+    from agrosim.model import load_parameters
     from agrosim.plan import build_plan
 
-    plans = [build_plan(s, model) for _, s in indexed_cases]
-    if runner is None:
-        options = {"nthread": nthread} if engine == "mujoco" else {}
-        with get(engine, **options) as own:  # type: ignore[attr-defined]
-            r = own.simulate_batch(plans)
-    else:
-        r = runner.simulate_batch(plans)
+    nominal = load_parameters(model)
+
+    status = [OK] * len(indexed_cases)
+    plans: list[Any] = []
+    for i, (index, s) in enumerate(indexed_cases):
+        try:
+            plans.append(build_plan(s, model))
+        except SimulationError as exc:  # e.g. the drives cannot hold the arm at rest
+            if strict:
+                raise SimulationError(f"case {index} ({_describe(s)}): {exc} (--strict)") from None
+            status[i] = f"failed: {exc}"
+            plans.append(None)
+    runnable = [i for i, p in enumerate(plans) if p is not None]
+    with contextlib.ExitStack() as stack:
+        if runner is None:
+            runner = stack.enter_context(get(engine, **_engine_options(engine, nthread)))  # type: ignore[arg-type]
+        parts: list[tuple[list[int], Any]] = []
+        try:
+            if runnable:
+                parts = [(runnable, runner.simulate_batch([plans[i] for i in runnable]))]
+        except SimulationError:  # find the cases that failed, one by one
+            parts = []
+            for i in runnable:
+                try:
+                    parts.append(([i], runner.simulate_batch([plans[i]])))
+                except SimulationError as exc:
+                    if strict:
+                        raise SimulationError(
+                            f"case {indexed_cases[i][0]} ({_describe(plans[i].scenario)}): "
+                            f"{exc} (--strict)"
+                        ) from None
+                    status[i] = f"failed: {exc}"
+        r = _with_failures(BatchResult, parts, len(plans))
+    for i, plan in enumerate(plans):
+        warnings = plan.modes.warnings(choices.SAMPLE_PERIOD_S) if status[i] == OK else []
+        if warnings:
+            status[i] = "warning: " + "; ".join(warnings)
     rows = []
-    for i, ((index, s), plan) in enumerate(zip(indexed_cases, plans, strict=True)):
-        k, c = s.drive_parameters(plan.nominal)
+    for i, (index, s) in enumerate(indexed_cases):
+        k, c = s.drive_parameters(nominal)
         row = {
             "case": index,
             "engine": engine,
@@ -214,7 +373,7 @@ def run_chunk(
             "branch": s.branch,
             "initial": s.initial,
             "tail_s": s.tail_s,
-            "duration_s": float(r.duration_s[i]),
+            "duration_s": s.duration_s,
         }
         for label, arr in (
             ("max_abs_error", r.max_abs_error_motion_m),
@@ -223,8 +382,35 @@ def run_chunk(
         ):
             row |= {f"{label}_{a}_m": float(x) for a, x in zip("xyz", arr[i], strict=True)}
         row["max_norm_error_m"] = float(r.max_norm_error_motion_m[i])
+        row["status"] = status[i]
         rows.append(row)
     return rows
+
+
+def _describe(s: Scenario) -> str:
+    return (
+        f"v_max {s.vmax_mps:g} m/s, a_max {s.amax_mps2:g} m/s², damper {s.damper}"
+        + (f", k {s.stiffness_nm_per_rad:g} N·m/rad" if s.stiffness_nm_per_rad else "")
+        + (f", c {s.damping_nms_per_rad:g} N·m·s/rad" if s.damping_nms_per_rad is not None else "")
+        + (f", payload {s.payload_kg:g} kg" if s.payload_kg else "")
+        + (f", compensation {s.compensation}" if s.compensation != "none" else "")
+    )
+
+
+def _with_failures(batch: Any, parts: list[tuple[list[int], Any]], n: int) -> Any:
+    """The parts merged; the cases in no part get NaN maxima."""
+    import numpy as np
+
+    nan = batch(
+        np.full(1, np.nan),
+        np.full((1, 3), np.nan),
+        np.full((1, 3), np.nan),
+        np.full((1, 3), np.nan),
+        np.full(1, np.nan),
+    )
+    done = {i for idx, _ in parts for i in idx}
+    parts = parts + [([i], nan) for i in range(n) if i not in done]
+    return batch.merge(parts, n)
 
 
 def chunks(cases: list[Scenario], size: int) -> Iterator[list[tuple[int, Scenario]]]:
@@ -234,6 +420,70 @@ def chunks(cases: list[Scenario], size: int) -> Iterator[list[tuple[int, Scenari
         yield [(i, cases[i]) for i in order[lo : lo + size]]
 
 
+def check_chunk_size(size: object) -> int:
+    """``size`` checked to be a whole number ≥ 1 (one-line error)."""
+    if isinstance(size, bool) or not isinstance(size, int) or size < 1:
+        raise ScenarioError(f"chunk size = {size!r} is not allowed; use a whole number ≥ 1")
+    return size
+
+
+def check_grid_size(grid: SweepGrid) -> int:
+    """The number of cases, refused (before building them) if their rows would not fit."""
+    n = grid.size
+    check_memory(n * CASE_BYTES, f"a sweep of {n:,} cases (their scenarios and result rows)")
+    return n
+
+
+def check_budget(
+    grid: SweepGrid, parts: list[list[tuple[int, Scenario]]], model: str | Path | None
+) -> None:
+    """Refuse, before any case runs, a chunk or a case above a limit.
+
+    A chunk whose buffers would exceed the memory limit, or a case the adaptive engine would
+    need too many steps for.
+    """
+    from agrosim.engines import get
+    from agrosim.engines.base import EngineBase
+    from agrosim.scenario.budget import check_steps
+
+    engine: EngineBase = get(grid.engine)  # type: ignore[assignment]
+    for whole in parts:
+        part, plans = [], []
+        for i, s in whole:
+            try:
+                o = _outline(s, model)
+                o.modes  # noqa: B018 -- its equilibria, where a case that cannot rest fails
+            except SimulationError:
+                continue  # a case that cannot run: its row will say why
+            plans.append(o)
+            part.append((i, s))
+        if grid.engine == "analytic":
+            for (i, s), plan in zip(part, plans, strict=True):
+                check_steps(
+                    engine.predicted_steps(plan),  # type: ignore[attr-defined]
+                    f"case {i} ({grid.describe(s)}) on the adaptive analytic engine",
+                )
+                check_memory(engine.memory_bytes(plan), f"case {i} ({grid.describe(s)})")  # type: ignore[attr-defined]
+            continue
+        groups: dict[float, list[Any]] = {}
+        for plan in plans:
+            groups.setdefault(engine.step_for(plan).timestep_s, []).append(plan)  # type: ignore[attr-defined]
+        for dt, group in groups.items():
+            need, nstep, _ = engine.memory_bytes(group, dt, False)  # type: ignore[attr-defined]
+            check_memory(
+                need,
+                f"a chunk of {len(group)} case{'s' if len(group) != 1 else ''} on {grid.engine} "
+                f"({nstep:,} steps of {dt:.4g} s each)",
+            )
+
+
+def _outline(s: Scenario, model: str | Path | None) -> Any:
+    """What the budget needs of a case's plan, without building its command."""
+    from agrosim.plan import outline
+
+    return outline(s, model)
+
+
 def run_sweep(
     grid: SweepGrid,
     chunk_size: int | None = None,
@@ -241,33 +491,73 @@ def run_sweep(
     scheduler: str | None = None,
     nthread: int | None = None,
     progress: Callable[[int], None] | None = None,
+    strict: bool = True,
 ) -> list[dict[str, Any]]:
     """Run every case of ``grid``; rows in grid order. ``progress(n)`` is told of finished cases.
 
     Without ``scheduler`` the chunks run in this process (one rollout thread or numba thread per
-    core); with it, each chunk is a task on the Dask cluster at that address.
+    core); with it, each chunk is a task on the Dask cluster at that address. Every case and its
+    cost is checked before the first one runs. With ``strict`` (the default here; the command
+    line's ``--strict``) a case that goes unstable stops the sweep; else it is reported in its
+    row and the sweep goes on.
+
+    Raises:
+        ScenarioError: a case's values or the chunk size are not allowed.
+        WorkspaceError: a case's path cannot be followed.
+        LimitError: the sweep or one of its chunks would exceed a limit.
     """
     from agrosim.engines import get
     from agrosim.model import load_parameters
 
+    size = check_chunk_size(chunk_size) if chunk_size is not None else DEFAULT_CHUNK[grid.engine]
+    check_grid_size(grid)
     cases = grid.cases()
     arm = load_parameters(model)
     for s in cases:  # every path before any case runs (a path shared by many is checked once)
         s.check(arm)
-    size = chunk_size or DEFAULT_CHUNK[grid.engine]
     parts = list(chunks(cases, size))
+    check_budget(grid, parts, model)
     rows: list[dict[str, Any]] = []
     if scheduler is None:
-        options = {"nthread": nthread} if grid.engine == "mujoco" else {}
         # One engine, and so one persistent thread pool, for every chunk.
-        with get(grid.engine, **options) as runner:  # type: ignore[attr-defined]
+        with get(grid.engine, **_engine_options(grid.engine, nthread)) as runner:  # type: ignore[attr-defined]
             for part in parts:
-                rows += run_chunk(grid.engine, part, model, nthread, runner)
+                rows += run_chunk(grid.engine, part, model, nthread, runner, strict)
                 if progress:
                     progress(len(part))
     else:
-        rows = _run_dask(grid.engine, parts, model, scheduler, progress)
+        rows = _run_dask(grid.engine, parts, model, scheduler, progress, strict)
     return sorted(rows, key=lambda r: r["case"])
+
+
+def check_scheduler(address: str) -> str:
+    """A Dask scheduler address checked without importing Dask: ``[scheme://]host:port``.
+
+    Raises:
+        ScenarioError: empty, an unknown scheme, no host, or a port that is not 1–65535.
+    """
+    text = address.strip()
+    scheme, sep, rest = text.partition("://")
+    if not sep:
+        scheme, rest = choices.SCHEDULER_SCHEME.default, text
+    usage = "give [scheme://]host:port, e.g. tcp://127.0.0.1:8786"
+    if scheme not in choices.SCHEDULER_SCHEME.values:
+        raise ScenarioError(
+            f"scheduler address {address!r} has an unknown scheme {scheme!r}; use one of "
+            f"{', '.join(choices.SCHEDULER_SCHEME.values)} ({usage})"
+        )
+    if rest.startswith("["):  # [IPv6]:port
+        host, bracket, port = rest[1:].partition("]")
+        port = port[1:] if bracket and port.startswith(":") else ("" if bracket else None)  # type: ignore[assignment]
+    else:
+        host, _, port = rest.rpartition(":")
+    if not host or port is None or "/" in host:
+        raise ScenarioError(f"scheduler address {address!r} has no host; {usage}")
+    if not (port.isdigit() and 1 <= int(port) <= 65535):
+        raise ScenarioError(
+            f"scheduler address {address!r} has no valid port (1 to 65535); {usage}"
+        )
+    return f"{scheme}://{rest}"
 
 
 def _run_dask(
@@ -276,23 +566,31 @@ def _run_dask(
     model: str | Path | None,
     scheduler: str,
     progress: Callable[[int], None] | None,
+    strict: bool,
 ) -> list[dict[str, Any]]:
     from dask.distributed import Client, as_completed
 
     from agrosim.errors import AgrosimError
 
+    address = check_scheduler(scheduler)
     try:
-        client = Client(scheduler, timeout="10s")
-    except (OSError, TimeoutError) as exc:
-        raise AgrosimError(f"cannot reach the Dask scheduler at {scheduler!r}: {exc}") from None
+        client = Client(address, timeout="10s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        reason = " ".join(str(exc).split())
+        raise AgrosimError(f"cannot reach the Dask scheduler at {address!r}: {reason}") from None
+    futures: list[Any] = []
     try:
         # One thread per task on the workers: Dask already runs a task per worker thread.
+        n = len(parts)
         futures = client.map(
             run_chunk,
-            [engine] * len(parts),
+            [engine] * n,
             parts,
-            [model] * len(parts),
-            [1] * len(parts),
+            [model] * n,
+            [1] * n,
+            [None] * n,
+            [strict] * n,
+            [current()] * n,
             pure=False,
         )
         rows: list[dict[str, Any]] = []
@@ -303,4 +601,6 @@ def _run_dask(
                 progress(len(part_rows))
         return rows
     finally:
+        if futures:  # an error or an interrupt: stop what the cluster still runs for us
+            client.cancel([f for f in futures if not f.done()])
         client.close()
