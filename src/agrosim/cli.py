@@ -1,17 +1,22 @@
 """The ``agrosim`` command line.
 
 Arguments are parsed and checked before anything heavy (MuJoCo, Pinocchio, numba, Dask,
-matplotlib) is imported; each command imports what it uses. Every user error ends as one line
-on stderr, ``agrosim: error: …``, and exit code 2; an interrupt as one line and exit 130.
+matplotlib) is imported; each command imports what it uses. Every user error ends as one line on
+stderr, ``agrosim: error: …``, and exit code 2. SIGINT, SIGTERM and SIGHUP stop a command at
+once: its workers and children are stopped, what it staged is removed, the output folder keeps
+what it held, and it exits with one line and 128 + the signal's number (130, 143, 129).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import math
 import os
+import signal
 import sys
-from collections.abc import Sequence
-from pathlib import Path
+import threading
+from collections.abc import Callable, Iterator, Sequence
 from typing import TYPE_CHECKING, Any, NoReturn
 
 from agrosim import __version__, choices
@@ -26,14 +31,52 @@ from agrosim.choices import (
     PROFILE,
     TABLE1_VARIANTS,
 )
-from agrosim.errors import AgrosimError
+from agrosim.errors import AgrosimError, LimitError, ScenarioError
+from agrosim.scenario import budget
 
 if TYPE_CHECKING:
-    from agrosim.engines.base import Engine
+    from agrosim.outputs.files import OutputFolder
+    from agrosim.plan import Plan
     from agrosim.scenario import Scenario
 
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
+EXIT_INTERNAL = 70
+"""A bug in agrosim (``EX_SOFTWARE``): one line, and the traceback with $AGROSIM_TRACEBACK=1."""
+EXIT_BROKEN_PIPE = 128 + 13
+SIGNALS = tuple(
+    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
+)
+"""The signals that stop a command cleanly."""
+
+
+class Interrupted(BaseException):
+    """A signal asked the command to stop.
+
+    A ``BaseException``, like ``KeyboardInterrupt``, so that no ``except Exception`` on the way
+    swallows it.
+    """
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+_stopping: int | None = None
+
+
+def _on_signal(signum: int, _frame: object) -> None:
+    global _stopping
+    from agrosim.outputs import files
+
+    if files.signals_held():  # files are being moved into place: stop right after
+        files.hold_signal(signum)
+        return
+    if _stopping is not None:  # a second signal while stopping: remove what is staged, go
+        files.emergency_cleanup()
+        os._exit(128 + signum)
+    _stopping = signum
+    raise Interrupted(signum)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -45,6 +88,71 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         self.exit(EXIT_USAGE, f"agrosim: error: {message} (see '{self.prog} --help')\n")
+
+
+# --- Argument types: checked while parsing, before any heavy import ------------------------------
+
+
+def _text(flag: str) -> Callable[[str], str]:
+    def parse(value: str) -> str:
+        if not value.strip():
+            raise argparse.ArgumentTypeError(f"{flag} '' is empty; give a path")
+        return value
+
+    return parse
+
+
+def _whole(flag: str) -> Callable[[str], int]:
+    def parse(value: str) -> int:
+        try:
+            n = int(value)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{value!r} is not a whole number") from None
+        if n < 1:
+            raise argparse.ArgumentTypeError(f"{flag} = {n} is not allowed; use a whole number ≥ 1")
+        return n
+
+    return parse
+
+
+def _threads(value: str) -> int:
+    try:
+        n = int(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{value!r} is not a whole number") from None
+    try:
+        return budget.check_threads(n, "--threads")
+    except ScenarioError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _seconds(value: str) -> float:
+    try:
+        x = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{value!r} is not a number") from None
+    if not (math.isfinite(x) and x > 0):
+        raise argparse.ArgumentTypeError(f"{x!r} s is not allowed; it must be finite and > 0")
+    return x
+
+
+def _checked(parse: Callable[[str], int]) -> Callable[[str], int]:
+    def wrapped(value: str) -> int:
+        try:
+            return parse(value)
+        except ScenarioError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    return wrapped
+
+
+def _scheduler(value: str) -> str:
+    from agrosim.studies.sweep import check_scheduler
+
+    try:
+        return check_scheduler(value)
+    except ScenarioError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _choice_flag(g: Any, choice: choices.Choice, many: bool = False, **kw: Any) -> None:
@@ -62,7 +170,9 @@ def _scenario_args(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("scenario (a Table 1 variant, a TOML file, or flags)")
     src = g.add_mutually_exclusive_group()
     src.add_argument("--variant", choices=list(TABLE1_VARIANTS), help="Table 1 variant")
-    src.add_argument("--scenario", metavar="FILE.toml", help="scenario file (Scenario fields)")
+    src.add_argument(
+        "--scenario", metavar="FILE.toml", type=_text("--scenario"), help="scenario file"
+    )
     g.add_argument("--start", nargs=3, type=float, metavar=("X", "Y", "Z"), help="start of P [m]")
     g.add_argument("--end", nargs=3, type=float, metavar=("X", "Y", "Z"), help="end of P [m]")
     g.add_argument("--vmax", type=float, help="max speed of P [m/s]")
@@ -105,6 +215,38 @@ def _control_args(g: Any, many: bool) -> None:
         )
 
 
+def _common_args(p: argparse.ArgumentParser, out: str | None, out_required: bool = True) -> None:
+    """``--model``, the limits, and (for commands that write) ``--out`` and ``--force``."""
+    p.add_argument(
+        "--model",
+        type=_text("--model"),
+        default=argparse.SUPPRESS,
+        help="MJCF model of the arm (default: the shipped one; also before the command)",
+    )
+    g = p.add_argument_group("limits (checked before anything is allocated)")
+    g.add_argument(
+        "--max-memory",
+        metavar="SIZE",
+        type=_checked(budget.parse_size),
+        help="memory a run may use, e.g. 8G (default "
+        f"{budget.format_bytes(choices.MAX_MEMORY_BYTES)}, or ${choices.MAX_MEMORY_ENV})",
+    )
+    g.add_argument(
+        "--max-steps",
+        metavar="N",
+        type=_checked(budget.parse_steps),
+        help=f"steps the adaptive engine may take per case (default {choices.MAX_ADAPTIVE_STEPS:,},"
+        f" or ${choices.MAX_ADAPTIVE_STEPS_ENV})",
+    )
+    if out is not None:
+        p.add_argument("--out", metavar="DIR", type=_text("--out"), required=out_required, help=out)
+        p.add_argument(
+            "--force",
+            action="store_true",
+            help="write into a folder that holds files of something else (they are kept)",
+        )
+
+
 FLAG_FIELDS = {
     "start": "start_m",
     "end": "end_m",
@@ -127,7 +269,13 @@ FLAG_FIELDS = {
 
 
 def scenario_from_args(a: argparse.Namespace) -> Scenario:
-    """Build the scenario: a variant or file as the base, flags override its fields."""
+    """Build the scenario: a variant or file as the base, flags override its fields.
+
+    Raises:
+        ScenarioError: a value is out of range, or a flag has no effect on this scenario (the
+            controller's model errors without a compensation, the feedback gain without
+            feedback): nothing asked for is ignored silently.
+    """
     from dataclasses import replace
 
     from agrosim.scenario import Scenario, load_scenario, variant
@@ -139,33 +287,38 @@ def scenario_from_args(a: argparse.Namespace) -> Scenario:
         if key in changes:
             changes[key] = tuple(changes[key])
     if a.scenario:
-        return replace(load_scenario(a.scenario), **changes)
-    if a.variant:
-        return variant(a.variant, **changes)
-    if "vmax_mps" not in changes or "amax_mps2" not in changes:
+        s = replace(load_scenario(a.scenario), **changes)
+    elif a.variant:
+        s = variant(a.variant, **changes)
+    elif "vmax_mps" not in changes or "amax_mps2" not in changes:
         raise AgrosimError(
             "give --variant I|II|III, --scenario FILE.toml, or both --vmax and "
             "--amax (with --start/--end, default Table 1's path)"
         )
-    return Scenario(**changes)
+    else:
+        s = Scenario(**changes)
+    _check_applies(a, s.compensation)
+    return s
 
 
-def check_speeds(s: Scenario, model: str | None, strict: bool) -> None:
-    """Warn (or, with ``--strict``, fail) when a joint is commanded faster than 2π rad/s."""
-    from agrosim.model import load_parameters
-    from agrosim.scenario.checks import joint_speed_excess
+def _check_applies(a: argparse.Namespace, *compensations: str) -> None:
+    """Refuse the controller's flags when no compensation would read them."""
+    if getattr(a, "feedback_gain", None) is not None and "feedback" not in compensations:
+        raise ScenarioError(
+            f"--feedback-gain applies to --compensation feedback; this run's compensation is "
+            f"{', '.join(compensations)}"
+        )
+    for flag in ("controller_mass_scale", "controller_stiffness_scale"):
+        if getattr(a, flag, None) is not None and set(compensations) == {"none"}:
+            raise ScenarioError(
+                f"--{flag.replace('_', '-')} is the error of a compensation's model; it has no "
+                f"effect with --compensation none (use {', '.join(COMPENSATION.values[1:])})"
+            )
 
-    arm = load_parameters(model)
-    s.check(arm)
-    for excess in joint_speed_excess(arm, s):
-        if strict:
-            raise AgrosimError(f"{excess} (--strict)")
-        print(f"agrosim: warning: {excess}", file=sys.stderr)
 
-
-def engine_from_args(a: argparse.Namespace) -> Engine:
-    """The engine ``--engine`` names, with the settings its flags give (and only its own)."""
-    from agrosim.engines import get
+def engine_settings(a: argparse.Namespace) -> dict[str, Any]:
+    """The settings ``--engine`` takes from its flags (and only its own), checked."""
+    from agrosim.engines.sampling import steps_per_sample
 
     settings: dict[str, Any] = {}
     owners = {
@@ -182,42 +335,81 @@ def engine_from_args(a: argparse.Namespace) -> Engine:
                 f"--{flag} applies to --engine {' or '.join(engines)}, not to {a.engine}"
             )
         settings["timestep_s" if flag == "timestep" else flag] = value
-    return get(a.engine, **settings)
+    if "timestep_s" in settings:
+        steps_per_sample(choices.SAMPLE_PERIOD_S, settings["timestep_s"])
+    return settings
+
+
+def _warn(lines: Sequence[str], strict: bool) -> None:
+    for line in lines:
+        if strict:
+            raise AgrosimError(f"{line} (--strict)")
+        print(f"agrosim: warning: {line}", file=sys.stderr)
+
+
+def plan_warnings(plan: Plan) -> list[str]:
+    """What a user should know about a plan before trusting its numbers (one line each)."""
+    from agrosim.scenario.checks import joint_speed_excess
+
+    out = [str(x) for x in joint_speed_excess(plan.nominal, plan.scenario)]
+    return out + plan.modes.warnings(choices.SAMPLE_PERIOD_S)
+
+
+@contextlib.contextmanager
+def _output(a: argparse.Namespace) -> Iterator[OutputFolder | None]:
+    """The command's ``--out`` folder held for the run (checked, locked), or ``None``."""
+    if getattr(a, "out", None) is None:
+        yield None
+        return
+    from agrosim.outputs.files import output_folder
+
+    with output_folder(a.out, a.force, command=" ".join(["agrosim", *a.argv])) as folder:
+        yield folder
 
 
 def cmd_simulate(a: argparse.Namespace) -> int:
     """Run one scenario on one engine, print the max errors, write the run's files."""
-    from agrosim.outputs.files import check_output_dir, write_run
-    from agrosim.plan import build_plan
-
     s = scenario_from_args(a)
-    engine = engine_from_args(a)
-    if a.out is not None:
-        check_output_dir(a.out)
-    check_speeds(s, a.model, a.strict)
-    r = engine.simulate(build_plan(s, a.model))
-    print(
-        f"variant {s.name} · engine {r.engine} ({engine.describe()}) · damper {s.damper} · "
-        f"{s.profile} · T = {r.duration_s:.4f} s + tail {s.tail_s:g} s"
-        + (f" · compensation {s.compensation}" if s.compensation != "none" else "")
-        + (f" · payload {s.payload_kg:g} kg" if s.payload_kg else "")
-    )
-    print(format_table(r.summary()))
-    if a.out is not None:
-        write_run(a.out, r)
-        print(f"wrote {Path(a.out) / 'timeseries.csv'}, summary.json, errors.png")
+    settings = engine_settings(a)
+    with _output(a) as out:
+        from agrosim.engines import get
+        from agrosim.plan import build_plan
+
+        plan = build_plan(s, a.model)
+        engine = get(a.engine, **settings)
+        step_for = getattr(engine, "step_for", None)
+        step = step_for(plan) if step_for is not None else None  # refused here if too large
+        _warn(plan_warnings(plan), a.strict)
+        if step is not None and step.refined:
+            print(f"agrosim: note: {step.note(a.engine)}", file=sys.stderr)
+        r = engine.simulate(plan)
+        how = engine.describe(step.timestep_s) if step is not None else engine.describe()  # type: ignore[call-arg]
+        print(
+            f"variant {s.name} · engine {r.engine} ({how}) · damper {s.damper} · "
+            f"{s.profile} · T = {r.duration_s:.4f} s + tail {s.tail_s:g} s"
+            + (f" · compensation {s.compensation}" if s.compensation != "none" else "")
+            + (f" · payload {s.payload_kg:g} kg" if s.payload_kg else "")
+        )
+        print(format_table(r.summary()))
+        if out is not None:
+            from agrosim.outputs.files import write_run
+
+            write_run(out.path, r)
+            print(f"wrote {out.path / 'timeseries.csv'}, summary.json, errors.png")
     return 0
 
 
 def cmd_validate(a: argparse.Namespace) -> int:
     """Run the Pinocchio audit and write the errata table."""
-    from agrosim.outputs.errata import write_validation
-    from agrosim.outputs.files import check_output_dir
-    from agrosim.studies.audit import audit_report
+    with _output(a) as out:
+        assert out is not None
+        from agrosim.model import load_parameters
+        from agrosim.outputs.errata import write_validation
+        from agrosim.studies.audit import audit_report
 
-    check_output_dir(a.out)
-    report = audit_report(a.model)
-    write_validation(a.out, report)
+        load_parameters(a.model)  # a broken model fails now, in one line
+        report = audit_report(a.model)
+        write_validation(out.path, report)
     width = max(len(it["id"]) for it in report["items"])
     for it in report["items"]:
         print(
@@ -230,32 +422,48 @@ def cmd_validate(a: argparse.Namespace) -> int:
         if not k.startswith("file_vs_paper")
     )
     print(f"three-way agreement (MuJoCo, analytic vs Pinocchio; M, G, h): max rel {worst:.2e}")
-    print(f"wrote {Path(a.out) / 'pinocchio_check.json'}, pinocchio_check.md")
+    print(f"wrote {out.path / 'pinocchio_check.json'}, pinocchio_check.md")
     return 0
+
+
+@contextlib.contextmanager
+def _progress(total: int, quiet: bool, **kw: Any) -> Iterator[Any]:
+    """A tqdm bar that clears itself when the command stops on an error or a signal."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, disable=quiet, **kw)
+    try:
+        yield bar
+    except BaseException:
+        bar.leave = False
+        raise
+    finally:
+        bar.close()
 
 
 def cmd_reproduce(a: argparse.Namespace) -> int:
     """Run the paper's study end to end and write the report."""
-    from tqdm import tqdm
+    with _output(a) as out:
+        assert out is not None
+        from agrosim.model import load_parameters
+        from agrosim.outputs.document import Report
+        from agrosim.outputs.reproduction_report import headline_table, write_reproduction
+        from agrosim.studies.reproduction import STAGES, run_reproduction
 
-    from agrosim.outputs.document import Report
-    from agrosim.outputs.files import check_output_dir
-    from agrosim.outputs.reproduction_report import headline_table, write_reproduction
-    from agrosim.studies.reproduction import STAGES, run_reproduction
+        load_parameters(a.model)  # a broken model fails now, in one line, before any stage
+        with _progress(len(STAGES) + 1, a.quiet, desc="reproduce", unit="stage") as bar:
 
-    check_output_dir(a.out)
-    with tqdm(total=len(STAGES) + 1, desc="reproduce", disable=a.quiet, unit="stage") as bar:
+            def stage(name: str) -> None:
+                if bar.n or name != STAGES[0]:
+                    bar.update()
+                bar.set_postfix_str(name)
 
-        def stage(name: str) -> None:
-            if bar.n or name != STAGES[0]:
-                bar.update()
-            bar.set_postfix_str(name)
-
-        study = run_reproduction(a.model, a.compensation or choices.DEFAULT_COMPENSATION, stage)
-        bar.update()
-        bar.set_postfix_str("writing the report")
-        summary = write_reproduction(a.out, study)
-        bar.update()
+            compensation = a.compensation or choices.DEFAULT_COMPENSATION
+            study = run_reproduction(a.model, compensation, stage)
+            bar.update()
+            bar.set_postfix_str("writing the report")
+            summary = write_reproduction(out.path, study)
+            bar.update()
     rep = Report("")
     rep.table(*headline_table(summary["headline"]))
     print("\n".join(rep.markdown().splitlines()[2:]).strip())
@@ -265,99 +473,154 @@ def cmd_reproduce(a: argparse.Namespace) -> int:
     print(
         f"reproduced all three within {tol}: {'yes' if summary['any_within_tolerance'] else 'no'}"
     )
-    print(f"took {summary['elapsed_s']:.1f} s; wrote {Path(a.out) / 'report.md'}, report.html")
+    print(f"took {summary['elapsed_s']:.1f} s; wrote {out.path / 'report.md'}, report.html")
     return 0
+
+
+def grid_from_args(a: argparse.Namespace) -> Any:
+    """The sweep's grid, from ``--grid`` or the flags, every value checked (no heavy import)."""
+    from agrosim.studies.sweep import SweepGrid, load_grid
+
+    if a.grid:
+        grid = load_grid(a.grid)
+        _check_applies(a, *grid.compensation)
+        return grid
+    if not a.vmax:
+        raise AgrosimError("give --vmax V [V ...] (and --amax or --amax-ratio), or --grid")
+    grid = SweepGrid(
+        vmax_mps=tuple(a.vmax),
+        amax_mps2=tuple(a.amax) if a.amax else None,
+        amax_ratio=a.amax_ratio,
+        stiffness_nm_per_rad=tuple(a.stiffness) if a.stiffness else (None,),
+        damping_nms_per_rad=tuple(a.damping_coefficient) if a.damping_coefficient else (None,),
+        damper=tuple(a.damper) if a.damper else (DAMPER.default,),
+        payload_kg=tuple(a.payload) if a.payload else (0.0,),
+        start_m=tuple(tuple(p) for p in a.start) if a.start else SweepGrid.start_m,
+        end_m=tuple(tuple(p) for p in a.end) if a.end else SweepGrid.end_m,
+        profile=a.profile or PROFILE.default,
+        branch=a.branch or BRANCH.default,
+        initial=a.initial or INITIAL.default,
+        tail_s=a.tail if a.tail is not None else choices.TAIL_S,
+        engine=a.engine or ENGINE.default,
+        compensation=tuple(a.compensation) if a.compensation else (COMPENSATION.default,),
+        controller_mass_scale=(
+            a.controller_mass_scale if a.controller_mass_scale is not None else 1.0
+        ),
+        controller_stiffness_scale=(
+            a.controller_stiffness_scale if a.controller_stiffness_scale is not None else 1.0
+        ),
+    )
+    _check_applies(a, *grid.compensation)
+    return grid
 
 
 def cmd_sweep(a: argparse.Namespace) -> int:
     """Run a parameter grid and write results.csv and its plots."""
-    from tqdm import tqdm
+    from agrosim.studies.sweep import check_grid_size
 
-    from agrosim.outputs.files import check_output_dir, staged_output, write_results
-    from agrosim.outputs.plots import plot_sweep
-    from agrosim.studies.sweep import SweepGrid, load_grid, run_sweep
-
-    check_output_dir(a.out)
-    if a.grid:
-        grid = load_grid(a.grid)
-    else:
-        if not a.vmax:
-            raise AgrosimError("give --vmax V [V ...] (and --amax or --amax-ratio), or --grid")
-        grid = SweepGrid(
-            vmax_mps=tuple(a.vmax),
-            amax_mps2=tuple(a.amax) if a.amax else None,
-            amax_ratio=a.amax_ratio,
-            stiffness_nm_per_rad=tuple(a.stiffness) if a.stiffness else (None,),
-            damping_nms_per_rad=tuple(a.damping_coefficient) if a.damping_coefficient else (None,),
-            damper=tuple(a.damper) if a.damper else (DAMPER.default,),
-            payload_kg=tuple(a.payload) if a.payload else (0.0,),
-            start_m=tuple(tuple(p) for p in a.start) if a.start else SweepGrid.start_m,
-            end_m=tuple(tuple(p) for p in a.end) if a.end else SweepGrid.end_m,
-            profile=a.profile or PROFILE.default,
-            branch=a.branch or BRANCH.default,
-            initial=a.initial or INITIAL.default,
-            tail_s=a.tail if a.tail is not None else choices.TAIL_S,
-            engine=a.engine or ENGINE.default,
-            compensation=tuple(a.compensation) if a.compensation else (COMPENSATION.default,),
-            controller_mass_scale=(
-                a.controller_mass_scale if a.controller_mass_scale is not None else 1.0
-            ),
-            controller_stiffness_scale=(
-                a.controller_stiffness_scale if a.controller_stiffness_scale is not None else 1.0
-            ),
+    grid = grid_from_args(a)
+    if a.engine and a.grid and a.engine != grid.engine:
+        raise AgrosimError(f"--engine {a.engine} and the grid file's engine {grid.engine} differ")
+    if a.threads is not None and (a.scheduler or grid.engine == "analytic"):
+        where = "the Dask workers choose their own" if a.scheduler else "it runs on one thread"
+        raise AgrosimError(
+            f"--threads applies to mujoco and analytic-rk4 in this process ({where})"
         )
-    n = len(grid.cases())
-    where = f"Dask at {a.scheduler}" if a.scheduler else "this process"
-    swept = ", ".join(grid.swept) or "—"
-    print(f"sweep: {n} case{'s' if n != 1 else ''} on {grid.engine} in {where}; swept: {swept}")
-    with tqdm(total=n, unit="case", disable=a.quiet, desc="sweep") as bar:
-        rows = run_sweep(grid, a.chunk_size, a.model, a.scheduler, a.threads, bar.update)
-    with staged_output(a.out) as tmp:
-        write_results(tmp / "results.csv", rows)
-        plots = plot_sweep(rows, grid, tmp, tuple(a.heatmap) if a.heatmap else None)
-    worst = max(rows, key=lambda r: max(r[f"max_abs_error_{x}_m"] for x in "xyz"))
-    print(
-        f"largest error: case {worst['case']} (v_max {worst['vmax_mps']:g} m/s): max |Δp| = "
-        + ", ".join(f"{1e3 * worst[f'max_abs_error_{x}_m']:.3f}" for x in "xyz")
-        + " mm"
-    )
-    print(f"wrote {Path(a.out) / 'results.csv'}, " + ", ".join(plots))
+    n = check_grid_size(grid)
+    heatmap = grid.check_heatmap(a.heatmap)
+    grid.cases()  # every case's values, before any work
+    with _output(a) as out:
+        assert out is not None
+        from agrosim.outputs.files import staged_output, write_results
+        from agrosim.studies.sweep import run_sweep
+
+        where = f"Dask at {a.scheduler}" if a.scheduler else "this process"
+        swept = ", ".join(grid.swept) or "—"
+        print(f"sweep: {_count(n, 'case')} on {grid.engine} in {where}; swept: {swept}")
+        with _progress(n, a.quiet, unit="case", desc="sweep") as bar:
+            rows = run_sweep(
+                grid, a.chunk_size, a.model, a.scheduler, a.threads, bar.update, a.strict
+            )
+        from agrosim.outputs.plots import plot_sweep
+
+        with staged_output(out.path) as tmp:
+            write_results(tmp / "results.csv", rows)
+            plots = plot_sweep(rows, grid, tmp, heatmap)
+    failed = [r for r in rows if r["status"].startswith("failed")]
+    warned = [r for r in rows if r["status"].startswith("warning")]
+    good = [r for r in rows if not r["status"].startswith("failed")]
+    if good:
+        worst = max(good, key=lambda r: max(r[f"max_abs_error_{x}_m"] for x in "xyz"))
+        print(
+            f"largest error: case {worst['case']} (v_max {worst['vmax_mps']:g} m/s): "
+            "max |Δp| = "
+            + ", ".join(f"{1e3 * worst[f'max_abs_error_{x}_m']:.3f}" for x in "xyz")
+            + " mm"
+        )
+    for label, these in (("failed", failed), ("with a warning", warned)):
+        if these:
+            ids = ", ".join(str(r["case"]) for r in these[:10]) + (", …" if len(these) > 10 else "")
+            print(
+                f"{_count(len(these), 'case')} {label} (cases {ids}; see the status column)",
+                file=sys.stderr,
+            )
+    print(f"wrote {out.path / 'results.csv'}, " + ", ".join(plots))
     return 0
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}{'s' if n != 1 else ''}"
 
 
 def cmd_render(a: argparse.Namespace) -> int:
     """Simulate one scenario and write its video, GIF and key frames."""
-    from agrosim.engines import get
-    from agrosim.outputs.files import check_output_dir, staged_output
-    from agrosim.outputs.render import RenderSettings, render_run
-    from agrosim.plan import build_plan
+    from agrosim.outputs.render import RenderSettings
 
     s = scenario_from_args(a)
     settings = RenderSettings(a.width, a.height, a.fps, a.magnify)
-    check_output_dir(a.out)
-    plan = build_plan(s, a.model)
-    r = get("mujoco").simulate(plan)
-    with staged_output(a.out) as tmp:
-        names = render_run(plan, r, tmp, settings)
+    from agrosim.outputs.gl import choose_backend
+
+    # MuJoCo fixes its OpenGL backend when first imported, which has not happened yet.
+    os.environ["MUJOCO_GL"] = choose_backend()
+    with _output(a) as out:
+        assert out is not None
+        from agrosim.engines import get
+        from agrosim.outputs.files import staged_output
+        from agrosim.outputs.render import frame_count, memory_bytes, render_run
+        from agrosim.plan import build_plan
+
+        plan = build_plan(s, a.model)
+        _warn(plan_warnings(plan), False)
+        frames = frame_count(settings, plan.end_time_s)
+        budget.check_memory(
+            memory_bytes(settings, plan.end_time_s, choices.SAMPLE_PERIOD_S),
+            f"a render of {_count(frames, 'frame')} at {settings.width}×{settings.height}",
+        )
+        r = get("mujoco").simulate(plan)
+        with staged_output(out.path) as tmp:
+            names = render_run(plan, r, tmp, settings)
     print(
-        f"rendered variant {s.name}: {int(r.t[-1] * a.fps) + 1} frames at {a.fps} fps, "
+        f"rendered variant {s.name}: {_count(frames, 'frame')} at {a.fps} fps, "
         f"{a.width}×{a.height}, deflection ×{a.magnify:g} (OpenGL: {os.environ['MUJOCO_GL']})"
     )
-    print(f"wrote {Path(a.out) / names[0]}, " + ", ".join(names[1:]))
+    print(f"wrote {out.path / names[0]}, " + ", ".join(names[1:]))
     return 0
 
 
 def cmd_view(a: argparse.Namespace) -> int:
     """Play one scenario in MuJoCo's passive viewer."""
-    from agrosim.outputs.view import view
+    from agrosim.outputs.view import check_display, view
     from agrosim.plan import build_plan
 
     s = scenario_from_args(a)
+    check_display()
     plan = build_plan(s, a.model)
+    _warn(plan_warnings(plan), False)
     stats = view(plan, seconds=a.seconds, realtime=not a.fast, loop=a.loop)
     print(
         f"viewed variant {s.name}: T = {s.duration_s:.3f} s + tail {s.tail_s:g} s; stepped "
-        f"{stats.steps} steps, {stats.frames} frames, t = {stats.sim_time_s:.3f} s; viewer closed"
+        f"{_count(stats.steps, 'step')}, {_count(stats.frames, 'frame')}, "
+        f"t = {stats.sim_time_s:.3f} s; viewer closed"
     )
     return 0
 
@@ -383,7 +646,9 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``agrosim`` and its subcommands."""
     parser = _Parser(prog="agrosim", description="Simulate the paper's compliant RRR agro-robot.")
     parser.add_argument("--version", action="version", version=f"agrosim {__version__}")
-    parser.add_argument("--model", help="MJCF model of the arm (default: the shipped one)")
+    parser.add_argument(
+        "--model", type=_text("--model"), help="MJCF model of the arm (default: the shipped one)"
+    )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("simulate", help="simulate one scenario on one engine")
@@ -397,25 +662,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--timestep",
         type=float,
-        help=f"fixed step [s] (default {choices.MUJOCO_TIMESTEP_S:g} for mujoco, "
-        f"{choices.RK4_TIMESTEP_S:g} for analytic-rk4)",
+        help=f"fixed step [s], checked against the arm's fastest mode (default "
+        f"{choices.MUJOCO_TIMESTEP_S:g} for mujoco, {choices.RK4_TIMESTEP_S:g} for analytic-rk4, "
+        "refined when the arm needs it)",
     )
     p.add_argument(
         "--equations",
         choices=EQUATIONS.values,
         help=f"analytic engines: {EQUATIONS.help} (default {EQUATIONS.default})",
     )
-    p.add_argument("--out", metavar="DIR", help="write timeseries.csv, summary.json, errors.png")
     p.add_argument(
         "--strict",
         action="store_true",
-        help="fail, instead of warning, when a joint exceeds 2π rad/s",
+        help="fail, instead of warning, on a joint above 2π rad/s or on numbers the model "
+        "cannot vouch for (a sagging or unstable arm, a mode faster than the samples)",
     )
+    _common_args(p, "write timeseries.csv, summary.json, errors.png", out_required=False)
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("sweep", help="run a grid of cases fast (rollout or batched engine)")
     g = p.add_argument_group("grid (or --grid FILE.toml with the same names)")
-    g.add_argument("--grid", metavar="FILE.toml", help="grid file (SweepGrid fields)")
+    g.add_argument("--grid", metavar="FILE.toml", type=_text("--grid"), help="grid file")
     g.add_argument("--vmax", type=float, nargs="+", help="max speeds of P [m/s]")
     amax = g.add_mutually_exclusive_group()
     amax.add_argument("--amax", type=float, nargs="+", help="max accelerations [m/s²]")
@@ -448,12 +715,29 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--tail", type=float, help=f"settling time [s] (default {choices.TAIL_S})")
     _control_args(g, many=True)
     p.add_argument("--engine", choices=ENGINE.values, help=f"{ENGINE.help} (default mujoco)")
-    p.add_argument("--chunk-size", type=int, help="cases per batched call")
-    p.add_argument("--threads", type=int, help="rollout threads (default: one per core)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, e.g. tcp://host:8786")
-    p.add_argument("--heatmap", nargs=2, metavar=("P1", "P2"), help="parameters of the heat map")
-    p.add_argument("--out", metavar="DIR", required=True, help="write results.csv and plots")
+    p.add_argument("--chunk-size", type=_whole("--chunk-size"), help="cases per batched call (≥ 1)")
+    p.add_argument(
+        "--threads",
+        type=_threads,
+        help="threads in this process: rollout (mujoco) or numba (analytic-rk4); default one "
+        "per core",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        type=_scheduler,
+        help="Dask scheduler, e.g. tcp://host:8786",
+    )
+    p.add_argument(
+        "--heatmap", nargs=2, metavar=("P1", "P2"), help="two swept parameters of the heat map"
+    )
+    p.add_argument(
+        "--strict",
+        action="store_true",
+        help="stop at a case that goes unstable (default: its row says so)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _common_args(p, "write results.csv and plots")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("render", help="headless video of a run (MP4, GIF, key frames)")
@@ -462,54 +746,127 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--width", type=int, default=960, help="frame width [px] (even)")
     p.add_argument("--height", type=int, default=540, help="frame height [px] (even)")
     p.add_argument("--fps", type=int, default=30, help="frames per simulated second")
-    p.add_argument("--out", metavar="DIR", required=True, help="write render.mp4, .gif, PNGs")
+    _common_args(p, "write render.mp4, .gif, PNGs")
     p.set_defaults(func=cmd_render)
 
     p = sub.add_parser("view", help="play a run in MuJoCo's passive viewer (needs a display)")
     _scenario_args(p)
-    p.add_argument("--seconds", type=float, help="close after this much wall time [s]")
+    p.add_argument("--seconds", type=_seconds, help="close after this much wall time [s]")
     p.add_argument("--loop", action="store_true", help="replay the run until closed")
     p.add_argument("--fast", action="store_true", help="as fast as possible, not real time")
+    _common_args(p, None)
     p.set_defaults(func=cmd_view)
 
     p = sub.add_parser("reproduce", help="the paper's study end to end, with its report")
-    p.add_argument("--out", metavar="DIR", required=True, help="write report.md, report.html")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     _choice_flag(p, COMPENSATION)
+    _common_args(p, "write report.md, report.html")
     p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("validate", help="audit the paper's equations with Pinocchio")
-    p.add_argument(
-        "--out",
-        metavar="DIR",
-        required=True,
-        help="write pinocchio_check.json and pinocchio_check.md",
-    )
+    _common_args(p, "write pinocchio_check.json and pinocchio_check.md")
     p.set_defaults(func=cmd_validate)
     return parser
 
 
+def _advice(exc: LimitError, a: argparse.Namespace) -> str:
+    """What to change, in this command's flags, for a run refused by a limit."""
+    if exc.setting == "timestep":
+        step = f" {exc.value:.6g}" if exc.value else ""
+        return f"give --timestep{step} or less, or leave --timestep out to let the engine choose"
+    if exc.setting == "adaptive_steps":
+        need = f" {math.ceil(exc.value):d}" if exc.value else ""
+        other = (
+            "use --engine analytic-rk4 or mujoco (fixed steps chosen for the fastest mode), or "
+            if a.command in ("simulate", "sweep")
+            else ""
+        )
+        return f"{other}raise --max-steps (to{need} or more) or ${choices.MAX_ADAPTIVE_STEPS_ENV}"
+    need = f" {budget.format_bytes(1.25 * exc.value).replace(' ', '')}" if exc.value else ""
+    chunk = "use a smaller --chunk-size, " if "chunk" in str(exc) else ""
+    step = "a larger --timestep, " if getattr(a, "timestep", None) else ""
+    shorter = "make the run shorter (--tail, --vmax, --amax), " if a.command != "sweep" else ""
+    return f"{chunk}{step}{shorter}or raise --max-memory (e.g. --max-memory{need})"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``agrosim``; returns the exit code."""
+    if threading.current_thread() is not threading.main_thread():
+        return _main(argv)
+    previous = {s: signal.signal(s, _on_signal) for s in SIGNALS}
+    try:
+        return _main(argv)
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    global _stopping
+    _stopping = None
+    a: argparse.Namespace | None = None
     try:
         a = build_parser().parse_args(argv)
-        if a.command == "render" and not os.environ.get("MUJOCO_GL"):
-            # MuJoCo fixes its OpenGL backend when first imported, which has not happened yet:
-            # pick a backend that works on this machine before anything imports it.
-            from agrosim.outputs.gl import choose_backend
+        a.argv = list(sys.argv[1:] if argv is None else argv)
+        if not hasattr(a, "model"):
+            a.model = None
+        from agrosim.model.files import resolve
 
-            os.environ["MUJOCO_GL"] = choose_backend()
-        return int(a.func(a))
+        resolve(a.model)  # a missing model fails now, before any work
+        budget.current()  # a bad $AGROSIM_MAX_MEMORY or $AGROSIM_MAX_STEPS too
+        with budget.limits(a.max_memory, a.max_steps):
+            return int(a.func(a))
+    except LimitError as exc:
+        assert a is not None
+        print(f"agrosim: error: {exc}; {_advice(exc, a)}", file=sys.stderr)
+        return EXIT_USAGE
     except AgrosimError as exc:
         print(f"agrosim: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    except OSError as exc:  # a write that failed after the checks (disk full, vanished folder)
+    except (Interrupted, KeyboardInterrupt) as exc:
+        signum = exc.signum if isinstance(exc, Interrupted) else signal.SIGINT
+        out = getattr(a, "out", None)
+        kept = f"; {out!r} holds what it held before" if out else ""
+        print(f"agrosim: interrupted by {signal.Signals(signum).name}{kept}", file=sys.stderr)
+        return _exit_now(128 + signum)
+    except BrokenPipeError:  # the reader went away (``agrosim ... | head``): nothing to say
+        with contextlib.suppress(OSError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
+    except MemoryError:
+        print(
+            "agrosim: error: out of memory; lower --max-memory so that the run is refused "
+            "before it starts, or free memory",
+            file=sys.stderr,
+        )
+        return EXIT_USAGE
+    except OSError as exc:  # a file agrosim reads or writes outside the checked paths
         where = f": {exc.filename}" if exc.filename else ""
         print(f"agrosim: error: {exc.strerror or exc}{where}", file=sys.stderr)
         return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("agrosim: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    except Exception as exc:  # a bug: one line, the traceback on request
+        if os.environ.get("AGROSIM_TRACEBACK"):
+            import traceback
+
+            traceback.print_exc()
+        print(
+            f"agrosim: internal error: {type(exc).__name__}: {' '.join(str(exc).split())[:300]} "
+            "(a bug in agrosim; set AGROSIM_TRACEBACK=1 for the traceback)",
+            file=sys.stderr,
+        )
+        return EXIT_INTERNAL
+
+
+def _exit_now(code: int) -> int:
+    """``code``, or, if an engine's worker thread still runs, the process's end at once."""
+    base = sys.modules.get("agrosim.engines.base")
+    if (
+        base is not None and base.worker_running()
+    ):  # compiled code in another thread: it cannot be stopped, only ended
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
 
 
 if __name__ == "__main__":

@@ -1,7 +1,10 @@
 """Choosing MuJoCo's offscreen OpenGL backend, before MuJoCo is imported.
 
 MuJoCo fixes its backend (``MUJOCO_GL``) when it is first imported, so this module imports only
-the standard library: the command line picks a backend here, then imports the renderer.
+the standard library: the command line picks a backend here, then imports the renderer. A backend
+is tried in a child process (MuJoCo cannot switch in this one); the child is killed if this
+process is interrupted or terminated while it runs (``subprocess.run`` kills it on any exception,
+and the command line turns SIGTERM into one), so no probe outlives its parent.
 """
 
 from __future__ import annotations
@@ -10,14 +13,20 @@ import os
 import subprocess
 import sys
 
+from agrosim.choices import DEFAULT_GL_BACKENDS, GL_BACKEND
 from agrosim.errors import AgrosimError
 
-BACKENDS = ("egl", "osmesa")
+BACKENDS = DEFAULT_GL_BACKENDS
 """Offscreen OpenGL backends tried in order when ``MUJOCO_GL`` is not set."""
+PROBE_TIMEOUT_S = 60.0
+"""Longest a backend probe may take [s] (it imports MuJoCo and renders 16 × 16 pixels)."""
+INSTALL = (
+    "install Debian's libegl1 and libgl1-mesa-dri (EGL, works without a GPU) or libosmesa6 (OSMesa)"
+)
 
 
-def backend_works(name: str) -> bool:
-    """Whether MuJoCo can open an offscreen context with ``MUJOCO_GL=name``.
+def probe(name: str) -> str | None:
+    """``None`` if MuJoCo can render offscreen with ``MUJOCO_GL=name``, else why not (one line).
 
     Tried in a subprocess, since MuJoCo fixes its backend when it is first imported.
     """
@@ -28,26 +37,57 @@ def backend_works(name: str) -> bool:
     env = {**os.environ, "MUJOCO_GL": name}
     try:
         r = subprocess.run(
-            [sys.executable, "-c", code], env=env, capture_output=True, timeout=60, check=False
+            [sys.executable, "-c", code],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=PROBE_TIMEOUT_S,
+            check=False,
         )
     except subprocess.TimeoutExpired:
-        return False
-    return r.returncode == 0
+        return f"it did not answer within {PROBE_TIMEOUT_S:g} s"
+    if r.returncode == 0:
+        return None
+    lines = [line.strip() for line in r.stderr.splitlines() if line.strip()]
+    useful = [x for x in lines if not x.startswith(("Traceback", "File ", "warnings.warn", "^"))]
+    return (useful or lines or [f"exit code {r.returncode}"])[-1][:200]
+
+
+def backend_works(name: str) -> bool:
+    """Whether MuJoCo can open an offscreen context with ``MUJOCO_GL=name``."""
+    return probe(name) is None
 
 
 def choose_backend() -> str:
-    """``MUJOCO_GL`` if set, else the first of :data:`BACKENDS` that works here.
+    """``MUJOCO_GL`` if set and working here, else the first of :data:`BACKENDS` that works.
+
+    A ``MUJOCO_GL`` that is set is checked to be a backend agrosim renders with.
 
     Raises:
-        AgrosimError: no backend works, with what to install.
+        AgrosimError: ``MUJOCO_GL`` names no offscreen backend or one that fails here, or no
+            backend works, with what to install or set.
     """
-    if os.environ.get("MUJOCO_GL"):
-        return os.environ["MUJOCO_GL"]
+    given = os.environ.get("MUJOCO_GL", "").strip()
+    if given:
+        if given.lower() not in GL_BACKEND.values:
+            raise AgrosimError(
+                f"MUJOCO_GL = {given!r} is not an OpenGL backend agrosim renders with; use one "
+                f"of {', '.join(GL_BACKEND.values)}, or unset it to let agrosim choose"
+            )
+        why = probe(given.lower())
+        if why is not None:
+            display = (
+                f" (DISPLAY is {os.environ['DISPLAY']!r})"
+                if os.environ.get("DISPLAY")
+                else " (no DISPLAY is set)"
+            )
+            need = display if given.lower() == "glfw" else ""
+            raise AgrosimError(
+                f"MUJOCO_GL = {given!r} cannot render here{need}: {why}; unset MUJOCO_GL to let "
+                f"agrosim choose, or set {' or '.join(BACKENDS)}"
+            )
+        return given.lower()
     for name in BACKENDS:
         if backend_works(name):
             return name
-    raise AgrosimError(
-        "no offscreen OpenGL backend works here: install Debian's libegl1 and "
-        "libgl1-mesa-dri (EGL, works without a GPU) or libosmesa6 (OSMesa), or set "
-        "MUJOCO_GL"
-    )
+    raise AgrosimError(f"no offscreen OpenGL backend works here: {INSTALL}, or set MUJOCO_GL")

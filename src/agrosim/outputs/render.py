@@ -13,14 +13,44 @@ import itertools
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from agrosim.engines.base import SimulationResult
 from agrosim.errors import AgrosimError
-from agrosim.plan import Plan
+
+if TYPE_CHECKING:
+    from agrosim.engines.base import SimulationResult
+    from agrosim.plan import Plan
+
+SAMPLE_BYTES = 1200
+"""Memory per sample of the run for the drawn angles and trace [bytes] (IK and FK of each)."""
+FRAME_BUFFERS = 8
+"""Full frames alive at once while one is drawn, overlaid and encoded."""
+
+
+def memory_bytes(settings: RenderSettings, end_time_s: float, sample_period_s: float) -> float:
+    """Estimated memory of drawing a run of ``end_time_s`` [bytes], besides its simulation.
+
+    The GIF keeps every ``fps // 10``-th frame at half size until it is written; a few full
+    frames are alive at any time; the drawn angles and trace take a few hundred bytes a sample.
+    """
+    frames = int(np.floor(end_time_s * settings.fps + 1e-9)) + 1
+    kept = -(-frames // max(1, settings.fps // 10))
+    gif = kept * (settings.width // 2) * (settings.height // 2) * 3
+    full = FRAME_BUFFERS * settings.width * settings.height * 4
+    return gif + full + (end_time_s / sample_period_s + 1) * SAMPLE_BYTES
+
+
+def frame_count(settings: RenderSettings, end_time_s: float) -> int:
+    """Frames of a render of a run of ``end_time_s`` [s], both ends included."""
+    return int(np.floor(end_time_s * settings.fps + 1e-9)) + 1
+
+
+class _Abort(BaseException):
+    """Thrown into the encoder so that it kills ffmpeg at once instead of letting it finish."""
+
 
 LINE_RGBA = np.array([0.1, 0.85, 0.2, 1.0], dtype=np.float32)
 """Colour of the commanded line (bright green)."""
@@ -109,12 +139,13 @@ def frames(
     p_show = forward(arm, q_show)
     dist_mm = 1e3 * np.linalg.norm(r.error, axis=1)
     start, end = np.asarray(r.scenario.start_m), np.asarray(r.scenario.end_m)
-    n_frames = int(np.floor(r.t[-1] * settings.fps + 1e-9)) + 1
+    n_frames = frame_count(settings, float(r.t[-1]))
+    dt = r.t[1] - r.t[0] if r.t.size > 1 else 1.0  # a run shorter than one sample has one frame
     cam = _camera()
     font = _font(max(12, settings.height // 30))
     with mujoco.Renderer(m, settings.height, settings.width, max_geom=2000) as renderer:
         for f in range(n_frames):
-            i = min(round(f / settings.fps / (r.t[1] - r.t[0])), r.t.size - 1)
+            i = min(round(f / settings.fps / dt), r.t.size - 1)
             d.qpos[:] = q_show[i]
             mujoco.mj_kinematics(m, d)  # frames of the bodies: all the renderer needs
             renderer.update_scene(d, cam)
@@ -185,7 +216,7 @@ def render_run(plan: Plan, r: SimulationResult, out: Path, settings: RenderSetti
     )
     writer.send(None)  # start the encoder
     gif, keep = [], max(1, settings.fps // 10)
-    n = int(np.floor(r.t[-1] * settings.fps + 1e-9)) + 1
+    n = frame_count(settings, float(r.t[-1]))
     key = {0: "start", n // 2: "middle", n - 1: "end"}
     try:
         for f, img in enumerate(frames(plan, r, settings)):
@@ -194,8 +225,13 @@ def render_run(plan: Plan, r: SimulationResult, out: Path, settings: RenderSetti
                 gif.append(Image.fromarray(img).resize((settings.width // 2, settings.height // 2)))
             if f in key:
                 Image.fromarray(img).save(out / f"frame_{key[f]}.png")
-    finally:
-        writer.close()
+    except BaseException:  # an error or an interrupt: no video, and no ffmpeg left running
+        try:
+            writer.throw(_Abort)
+        except (_Abort, StopIteration):
+            pass
+        raise
+    writer.close()
     gif[0].save(
         out / "render.gif",
         save_all=True,

@@ -17,9 +17,47 @@ import numpy as np
 from agrosim.errors import AgrosimError
 from agrosim.outputs.render import LINE_RGBA, TRACE_RGBA, add_segment, scene_model
 from agrosim.plan import Plan
+from agrosim.scenario.budget import check_memory
 
 FRAME_PERIOD_S = 1 / 60
 """Simulated time between viewer syncs (and trace points) [s]."""
+STEP_BYTES = 1100
+"""Memory per step of the precomputed controls [bytes]: 6 float64 held, the half-step command
+grid they come from (kept and being built, :mod:`agrosim.control.command`)."""
+
+
+def memory_bytes(end_time_s: float, timestep_s: float) -> float:
+    """Estimated memory of viewing a run of ``end_time_s`` [s] at ``timestep_s`` [bytes]."""
+    return (end_time_s / timestep_s + 1) * STEP_BYTES
+
+
+def check_display() -> None:
+    """Raise, before anything is simulated, if no window can be opened here.
+
+    Raises:
+        AgrosimError: no ``DISPLAY`` (or Wayland) is set, or GLFW cannot open the one set.
+    """
+    import os
+    import warnings
+
+    if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
+        raise AgrosimError(
+            "no display to open the viewer on; run it on a desktop, or under a "
+            "virtual one: xvfb-run -a agrosim view ..."
+        )
+    import glfw
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        ok = glfw.init()
+    if not ok:
+        why = "; ".join(str(w.message) for w in caught) or "GLFW could not be initialised"
+        where = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+        raise AgrosimError(
+            f"cannot open the display {where!r} ({why}); check that it is running, or use a "
+            "virtual one: xvfb-run -a agrosim view ..."
+        )
+    glfw.terminate()
 
 
 @dataclass(frozen=True)
@@ -42,21 +80,18 @@ def view(
     It stops at the run's end, after ``seconds`` of wall time, or when the window is closed;
     ``loop`` restarts the run at its end instead.
     """
-    import os
-
     import mujoco
     import mujoco.viewer
 
-    from agrosim import choices
-    from agrosim.engines.mujoco import initial_state, prepare_model, step_controls
+    from agrosim.engines.mujoco import MujocoEngine, initial_state, prepare_model, step_controls
 
-    if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
-        raise AgrosimError(
-            "no display to open the viewer on; run it on a desktop, or under a "
-            "virtual one: xvfb-run -a agrosim view ..."
-        )
+    check_display()
     scenario = plan.scenario
-    dt = choices.MUJOCO_TIMESTEP_S
+    dt = MujocoEngine().step_for(plan).timestep_s  # the engine's step, refined if the arm needs it
+    check_memory(
+        memory_bytes(scenario.end_time_s, dt),
+        f"the viewer's controls ({scenario.end_time_s / dt:,.0f} steps of {dt:g} s)",
+    )
     m = prepare_model(plan, dt, base=scene_model(plan))
     nstep = int(np.ceil(scenario.end_time_s / dt))
     controls = step_controls(plan, dt, nstep)
