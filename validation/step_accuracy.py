@@ -60,7 +60,7 @@ def fixed_steps() -> dict[str, dict[float, float]]:
             "analytic-rk4", timestep_s=step_for(REFERENCE_RATE, lam), check_step=False
         ).simulate(plan)
         scale = np.abs(ref.error).max()
-        label = ", ".join(f"{k.split('_')[0]} {v:g}" for k, v in kw.items())
+        label = ", ".join(f"{k.split('_')[0]} {v}" for k, v in kw.items())
         print(f"  {label} (|λ| = {lam:.4g} 1/s, max |Δp| = {1e3 * scale:.4g} mm)")
         for method, (name, options) in METHODS.items():
             cells = []

@@ -170,8 +170,8 @@ RK4_MAX_STEP_RATE = 0.25
 """Largest h·|λ| the batched RK4 engine accepts, |λ| the fastest linearised eigenvalue along
 the path. RK4 is stable up to h·|λ| = 2√2 on the imaginary axis (2.79 on the negative real one);
 for accuracy its phase error per period of the fastest mode, 2π (h|λ|)⁴/120, must be small:
-at 0.25 the pointwise gap to a step 8× smaller was ≤ 4e-4 of max |Δp| for k from 1e6 to 1e10
-N·m/rad and c from 0 to 2e4 N·m·s/rad (``python validation/step_accuracy.py``)."""
+at 0.25 the pointwise gap to a step 8× smaller was ≤ 4.0e-4 of max |Δp| for k from 1e6 to 1e10
+N·m/rad and c from 0 to 2e4 N·m·s/rad (at 0.5: 5.4e-3; ``python validation/step_accuracy.py``)."""
 MUJOCO_RK4_MAX_STEP_RATE = 0.125
 """Largest h·|λ| for MuJoCo's RK4: its control is held over each step, which makes it
 second-order in h·|λ|; at 0.125 the gap was ≤ 1.2e-4 of max |Δp| over the same cases (at 0.25 up
@@ -180,10 +180,10 @@ MUJOCO_FIRST_ORDER_MAX_STEP_RATE = 1.0
 """Largest h·|λ| for MuJoCo's first-order integrators (Euler, implicit, implicitfast): half the
 stability limit h·ω = 2 of semi-implicit Euler on an undamped spring. Their error is O(h)
 whatever the mode (the README's engine-agreement table), so only stability is checked."""
-ADAPTIVE_RADIANS_PER_STEP = 1.0
-"""How far, in radians of the fastest mode, DOP853 at the default tolerances advances per step:
-measured 0.29 (k = 2.5e4 N·m/rad) to 1.06 (k = 1e9), so a run of length T needs about
-|λ| T / 1.0 steps or more (the prediction the adaptive engine is refused on)."""
+ADAPTIVE_RADIANS_PER_STEP = 1.1
+"""How far, in radians of the fastest mode, DOP853 at the default tolerances advances per step at
+most: measured 0.34 (k = 2.5e4 N·m/rad) to 1.08 (k = 1e9) on variant III, so a run of length T
+needs at least |λ| T / 1.1 steps (the prediction the adaptive engine is refused on)."""
 DEFLECTION_WARNING_FRACTION = 0.05
 """Static deflection of P, as a fraction of the reach l2 + l3, above which a run is warned
 about: the paper's drives sag 0.2 % of the reach; at 5 % a drive is wound by ~3°."""

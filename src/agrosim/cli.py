@@ -377,8 +377,7 @@ def cmd_simulate(a: argparse.Namespace) -> int:
 
         plan = build_plan(s, a.model)
         engine = get(a.engine, **settings)
-        step_for = getattr(engine, "step_for", None)
-        step = step_for(plan) if step_for is not None else None  # refused here if too large
+        step = engine.check(plan)  # type: ignore[attr-defined]  # refused here, before warnings
         _warn(plan_warnings(plan), a.strict)
         if step is not None and step.refined:
             print(f"agrosim: note: {step.note(a.engine)}", file=sys.stderr)
@@ -532,14 +531,15 @@ def cmd_sweep(a: argparse.Namespace) -> int:
     with _output(a) as out:
         assert out is not None
         from agrosim.outputs.files import staged_output, write_results
-        from agrosim.studies.sweep import run_sweep
+        from agrosim.studies.sweep import prepare_sweep, run_sweep
 
         where = f"Dask at {a.scheduler}" if a.scheduler else "this process"
         swept = ", ".join(grid.swept) or "—"
         print(f"sweep: {_count(n, 'case')} on {grid.engine} in {where}; swept: {swept}")
+        parts = prepare_sweep(grid, a.chunk_size, a.model)  # every check, before the bar
         with _progress(n, a.quiet, unit="case", desc="sweep") as bar:
             rows = run_sweep(
-                grid, a.chunk_size, a.model, a.scheduler, a.threads, bar.update, a.strict
+                grid, a.chunk_size, a.model, a.scheduler, a.threads, bar.update, a.strict, parts
             )
         from agrosim.outputs.plots import plot_sweep
 
@@ -590,13 +590,15 @@ def cmd_render(a: argparse.Namespace) -> int:
         from agrosim.plan import build_plan
 
         plan = build_plan(s, a.model)
-        _warn(plan_warnings(plan), False)
         frames = frame_count(settings, plan.end_time_s)
         budget.check_memory(
             memory_bytes(settings, plan.end_time_s, choices.SAMPLE_PERIOD_S),
             f"a render of {_count(frames, 'frame')} at {settings.width}×{settings.height}",
         )
-        r = get("mujoco").simulate(plan)
+        engine = get("mujoco")
+        engine.check(plan)  # type: ignore[attr-defined]
+        _warn(plan_warnings(plan), False)
+        r = engine.simulate(plan)
         with staged_output(out.path) as tmp:
             names = render_run(plan, r, tmp, settings)
     print(
@@ -609,12 +611,13 @@ def cmd_render(a: argparse.Namespace) -> int:
 
 def cmd_view(a: argparse.Namespace) -> int:
     """Play one scenario in MuJoCo's passive viewer."""
-    from agrosim.outputs.view import check_display, view
+    from agrosim.outputs.view import check, check_display, view
     from agrosim.plan import build_plan
 
     s = scenario_from_args(a)
     check_display()
     plan = build_plan(s, a.model)
+    check(plan)
     _warn(plan_warnings(plan), False)
     stats = view(plan, seconds=a.seconds, realtime=not a.fast, loop=a.loop)
     print(

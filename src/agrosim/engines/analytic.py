@@ -79,11 +79,9 @@ class AnalyticEngine(EngineBase):
         nsample = plan.end_time_s / self.sample_period_s + 1
         return nsample * SAMPLE_OUT_BYTES + (longest / INTERPOLATION_STEP_S + 4) * INTERPOLANT_BYTES
 
-    def simulate(self, case: Case) -> SimulationResult:
-        """Simulate one case; returns its time series."""
+    def check(self, case: Case) -> None:  # noqa: D102
         plan = as_plan(case)
-        s = plan.scenario
-        modes = plan.modes
+        s, modes = plan.scenario, plan.modes
         check_steps(
             self.predicted_steps(plan),
             f"the adaptive analytic engine on {s.name} (fastest mode |λ| = "
@@ -94,6 +92,12 @@ class AnalyticEngine(EngineBase):
             f"the adaptive analytic engine on {s.name} "
             f"({plan.end_time_s / self.sample_period_s + 1:,.0f} samples)",
         )
+
+    def simulate(self, case: Case) -> SimulationResult:
+        """Simulate one case; returns its time series."""
+        plan = as_plan(case)
+        s = plan.scenario
+        self.check(plan)
         arm, k, c = plan.arm, plan.stiffness_nm_per_rad, plan.damping_nms_per_rad
         if self.equations == "printed" and s.payload_kg:
             raise ScenarioError(

@@ -164,9 +164,23 @@ class EngineBase:
     def close(self) -> None:
         """Release what the engine holds (thread pools); it stays usable."""
 
+    def check(self, case: Case) -> Any:
+        """Refuse, before anything is allocated, a run of ``case`` this engine cannot vouch for.
 
-_worker: threading.Thread | None = None
-"""The thread of the last :func:`run_interruptible` call (it may outlive an interrupt)."""
+        Engines check their step against the plan's fastest mode and the run's memory and steps
+        against the limits (:mod:`agrosim.scenario.budget`); ``simulate`` does the same. Returns
+        the step taken, for fixed-step engines, else ``None``.
+
+        Raises:
+            LimitError: the step, the memory or the steps are beyond what is allowed.
+        """
+        return None
+
+
+_done: threading.Event | None = None
+"""Set when the last :func:`run_interruptible` worker has finished (it may outlive an
+interrupt). An event rather than ``Thread.join``/``is_alive``: a ``join`` interrupted by a signal
+handler's exception can mark a running thread as stopped (CPython's bpo-45274 guard)."""
 WAIT_S = 0.05
 """How often a waiting thread wakes to let signal handlers run [s]."""
 
@@ -177,27 +191,29 @@ def run_interruptible(fn: Callable[[], T]) -> T:
     Python runs signal handlers only in the main thread and only between bytecodes, so a long
     ``mujoco.rollout`` or numba kernel called directly would hold off Ctrl-C (and the command
     line's SIGTERM handler) until it returns. Both release the GIL, so here the caller waits in
-    short joins during which handlers run: an interrupt propagates at once, the worker (which
+    short waits during which handlers run: an interrupt propagates at once, the worker (which
     only fills arrays its caller allocated) finishes on its own, and the command line exits the
     process. A call that starts while an interrupted worker still runs waits for it first: the
     kernels must not run twice at once.
     """
-    global _worker
-    while _worker is not None and _worker.is_alive():
-        _worker.join(WAIT_S)
+    global _done
+    while _done is not None and not _done.wait(WAIT_S):
+        pass
     box: dict[str, Any] = {}
+    done = threading.Event()
 
     def target() -> None:
         try:
             box["value"] = fn()
         except BaseException as exc:  # handed to the waiting thread
             box["error"] = exc
+        finally:
+            done.set()
 
-    worker = threading.Thread(target=target, name="agrosim-engine", daemon=True)
-    _worker = worker
-    worker.start()
-    while worker.is_alive():
-        worker.join(WAIT_S)
+    _done = done
+    threading.Thread(target=target, name="agrosim-engine", daemon=True).start()
+    while not done.wait(WAIT_S):
+        pass
     if "error" in box:
         raise box["error"]
     return box["value"]
@@ -205,4 +221,4 @@ def run_interruptible(fn: Callable[[], T]) -> T:
 
 def worker_running() -> bool:
     """Whether an engine's worker thread is still running (after an interrupt)."""
-    return _worker is not None and _worker.is_alive()
+    return _done is not None and not _done.is_set()

@@ -37,6 +37,7 @@ from agrosim.engines.base import (
     EngineBase,
     SimulationResult,
     run_interruptible,
+    worker_running,
 )
 from agrosim.engines.sampling import sample_times, steps_per_sample
 from agrosim.engines.stepping import Step, choose_step
@@ -133,9 +134,15 @@ class MujocoEngine(EngineBase):
         return self._pool
 
     def close(self) -> None:  # noqa: D102
-        if self._pool is not None:
-            self._pool.close()
+        if self._pool is not None and not worker_running():  # an interrupted rollout may still
+            self._pool.close()  # use the pool: closing it under it would crash the process
             self._pool = None
+
+    def check(self, case: Case) -> Step:  # noqa: D102
+        plan = as_plan(case)
+        step = self.step_for(plan)
+        self._check_memory([plan], step.timestep_s, single=True)
+        return step
 
     def simulate(self, case: Case) -> SimulationResult:
         """Simulate one case; returns its time series."""
@@ -222,7 +229,7 @@ class MujocoEngine(EngineBase):
         outputs = nsample * (SAMPLE_OUT_BYTES if single else B * BATCH_SAMPLE_BYTES)
         return B * nstep * per_step + max(building, outputs), nstep, nsample
 
-    def _run(self, plans: list[Plan], dt: float, single: bool) -> _Run:
+    def _check_memory(self, plans: Sequence[Outline], dt: float, single: bool) -> int:
         need, nstep, nsample = self.memory_bytes(plans, dt, single)
         B = len(plans)
         check_memory(
@@ -230,6 +237,11 @@ class MujocoEngine(EngineBase):
             f"MuJoCo on {B} case{'s' if B != 1 else ''} ({nstep:,} steps of {dt:.4g} s"
             f"{' each' if B != 1 else ''}, {nsample:,} samples)",
         )
+        return nstep
+
+    def _run(self, plans: list[Plan], dt: float, single: bool) -> _Run:
+        nstep = self._check_memory(plans, dt, single)
+        B = len(plans)
         stride = steps_per_sample(self.sample_period_s, dt)
         ends = np.array([p.end_time_s for p in plans])
         t_samples = sample_times(float(ends.max()), self.sample_period_s)
@@ -244,7 +256,7 @@ class MujocoEngine(EngineBase):
             m = prepare_model(plan, dt, self.integrator)
             scratch = scratch if scratch is not None else mujoco.MjData(m)
             # Controls up to the case's own last sample, then held (masked out of the maxima).
-            own = min(nsample - 1, math.floor(plan.end_time_s / self.sample_period_s + 1e-9))
+            own = min(t_samples.size - 1, math.floor(plan.end_time_s / self.sample_period_s + 1e-9))
             own = own * stride + 1
             controls[i, :own] = step_controls(plan, dt, own, self.control_timing)
             controls[i, own:] = controls[i, own - 1]

@@ -100,6 +100,12 @@ class Rk4Engine(EngineBase):
             "the RK4 engine",
         )
 
+    def check(self, case: Case) -> Step:  # noqa: D102
+        plan = as_plan(case)
+        step = self.step_for(plan)
+        self._check_memory([plan], step.timestep_s, record=True)
+        return step
+
     def simulate(self, case: Case) -> SimulationResult:
         """Simulate one case; returns its time series."""
         plan = as_plan(case)
@@ -161,6 +167,16 @@ class Rk4Engine(EngineBase):
         outputs = nsample * SAMPLE_OUT_BYTES if record else 0
         return B * per_case + max(building, outputs), nstep, nsample
 
+    def _check_memory(self, plans: Sequence[Outline], dt: float, record: bool) -> int:
+        need, nstep, nsample = self.memory_bytes(plans, dt, record)
+        B = len(plans)
+        check_memory(
+            need,
+            f"the RK4 engine on {B} case{'s' if B != 1 else ''} ({nstep:,} steps of {dt:.4g} s"
+            f"{' each' if B != 1 else ''}, {nsample:,} samples)",
+        )
+        return nstep
+
     def _run(self, plans: list[Plan], dt: float, record: bool) -> _Run:
         B = len(plans)
         if self.equations == "printed" and any(p.scenario.payload_kg for p in plans):
@@ -168,12 +184,7 @@ class Rk4Engine(EngineBase):
                 "the printed equations (1)-(3) assume the paper's links; use the derived "
                 "equations with a payload"
             )
-        need, nstep, nsample = self.memory_bytes(plans, dt, record)
-        check_memory(
-            need,
-            f"the RK4 engine on {B} case{'s' if B != 1 else ''} ({nstep:,} steps of {dt:.4g} s"
-            f"{' each' if B != 1 else ''}, {nsample:,} samples)",
-        )
+        nstep = self._check_memory(plans, dt, record)
         stride = steps_per_sample(self.sample_period_s, dt)
         ends = np.array([p.end_time_s for p in plans])
         t_samples = sample_times(float(ends.max()), self.sample_period_s)

@@ -31,6 +31,22 @@ def memory_bytes(end_time_s: float, timestep_s: float) -> float:
     return (end_time_s / timestep_s + 1) * STEP_BYTES
 
 
+def check(plan: Plan) -> float:
+    """The viewer's step for ``plan`` (MuJoCo's, refined if the arm needs it), its memory checked.
+
+    Raises:
+        LimitError: the precomputed controls would exceed the memory limit.
+    """
+    from agrosim.engines.mujoco import MujocoEngine
+
+    dt = MujocoEngine().step_for(plan).timestep_s
+    end = plan.scenario.end_time_s
+    check_memory(
+        memory_bytes(end, dt), f"the viewer's controls ({end / dt:,.0f} steps of {dt:g} s)"
+    )
+    return dt
+
+
 def check_display() -> None:
     """Raise, before anything is simulated, if no window can be opened here.
 
@@ -83,15 +99,11 @@ def view(
     import mujoco
     import mujoco.viewer
 
-    from agrosim.engines.mujoco import MujocoEngine, initial_state, prepare_model, step_controls
+    from agrosim.engines.mujoco import initial_state, prepare_model, step_controls
 
     check_display()
     scenario = plan.scenario
-    dt = MujocoEngine().step_for(plan).timestep_s  # the engine's step, refined if the arm needs it
-    check_memory(
-        memory_bytes(scenario.end_time_s, dt),
-        f"the viewer's controls ({scenario.end_time_s / dt:,.0f} steps of {dt:g} s)",
-    )
+    dt = check(plan)
     m = prepare_model(plan, dt, base=scene_model(plan))
     nstep = int(np.ceil(scenario.end_time_s / dt))
     controls = step_controls(plan, dt, nstep)

@@ -35,6 +35,7 @@ from agrosim.choices import (
 )
 from agrosim.errors import SimulationError
 from agrosim.model import ArmParameters
+from agrosim.physics.dynamics import gravity_jacobian, mass_matrix
 from agrosim.physics.kinematics import format_point, forward, inverse
 
 if TYPE_CHECKING:
@@ -55,9 +56,11 @@ class PathModes:
     fastest_at_m: Point
     """P at the pose of :attr:`fastest` [m]."""
     unstable_at_m: Point | None
-    """P at the first pose where a mode grows (Re λ > 0), or ``None`` [m]."""
+    """P at the first pose without a stable equilibrium (none, or a mode with Re λ > 0), or
+    ``None`` [m]."""
     max_deflection_m: float
-    """Largest distance between P undeflected (at the command) and P at rest [m]."""
+    """Largest distance between P undeflected (at the command) and P at rest [m], over the
+    poses where the arm can rest."""
     deflection_at_m: Point
     """P (commanded) where that deflection is largest [m]."""
     reach_m: float
@@ -89,8 +92,8 @@ class PathModes:
         if self.unstable_at_m is not None:
             out.append(
                 f"the arm cannot rest at P = {format_point(np.array(self.unstable_at_m))} m: "
-                "its equilibrium there is unstable (the drives are softer than gravity's "
-                "negative stiffness), so the results describe the arm falling"
+                "it has no stable equilibrium there (the drives are softer than gravity's pull), "
+                "so the results describe the arm falling"
             )
         if self.max_deflection_m > DEFLECTION_WARNING_FRACTION * self.reach_m:
             out.append(
@@ -123,8 +126,8 @@ def path_modes(
         branch: IK branch of the commanded poses.
         damper: Damper reading (no effect at rest, :mod:`agrosim.physics.modes`).
 
-    Raises:
-        SimulationError: the arm has no static equilibrium at one of the poses.
+    A pose without a static equilibrium is linearised at the commanded angles instead and
+    reported (:attr:`PathModes.unstable_at_m`).
     """
     return _path_modes(
         arm,
@@ -154,23 +157,23 @@ def _path_modes(
     q_cmd = inverse(arm, p_cmd, branch)
     fastest: tuple[float, Mode, int] | None = None
     unstable: int | None = None
-    q_rest = np.empty_like(q_cmd)
+    q_rest = np.full_like(q_cmd, np.nan)
     for i, q in enumerate(q_cmd):
         try:
             q_rest[i], M, C, K = paper_drive_matrices(arm, q, k, c, damper)
-        except SimulationError:
-            raise SimulationError(
-                f"the drives (k = {k[0]:g} N·m/rad) cannot hold the arm at rest at "
-                f"P = {format_point(p_cmd[i])} m: no static equilibrium; use stiffer drives or "
-                "a smaller payload"
-            ) from None
+        except SimulationError:  # no equilibrium: the arm cannot rest here; linearise at q
+            M = mass_matrix(arm, q)
+            C, K = np.diag(c), np.diag(k) + gravity_jacobian(arm, q)
+            unstable = i if unstable is None else unstable
         for mode in quadratic_modes(M, C, K):
             if fastest is None or mode.omega_n_rad_s > fastest[0]:
                 fastest = (mode.omega_n_rad_s, mode, i)
             if unstable is None and mode.eigenvalue.real > UNSTABLE_TOLERANCE * mode.omega_n_rad_s:
                 unstable = i
     assert fastest is not None  # at least one pose, three modes
-    sag = np.linalg.norm(forward(arm, q_rest) - forward(arm, q_cmd), axis=-1)
+    rests = np.isfinite(q_rest).all(axis=-1)
+    sag = np.zeros(len(q_cmd))
+    sag[rests] = np.linalg.norm(forward(arm, q_rest[rests]) - forward(arm, q_cmd[rests]), axis=-1)
     j = int(np.argmax(sag))
 
     def point(i: int) -> Point:

@@ -484,29 +484,19 @@ def _outline(s: Scenario, model: str | Path | None) -> Any:
     return outline(s, model)
 
 
-def run_sweep(
-    grid: SweepGrid,
-    chunk_size: int | None = None,
-    model: str | Path | None = None,
-    scheduler: str | None = None,
-    nthread: int | None = None,
-    progress: Callable[[int], None] | None = None,
-    strict: bool = True,
-) -> list[dict[str, Any]]:
-    """Run every case of ``grid``; rows in grid order. ``progress(n)`` is told of finished cases.
+Parts = list[list[tuple[int, Scenario]]]
 
-    Without ``scheduler`` the chunks run in this process (one rollout thread or numba thread per
-    core); with it, each chunk is a task on the Dask cluster at that address. Every case and its
-    cost is checked before the first one runs. With ``strict`` (the default here; the command
-    line's ``--strict``) a case that goes unstable stops the sweep; else it is reported in its
-    row and the sweep goes on.
+
+def prepare_sweep(
+    grid: SweepGrid, chunk_size: int | None = None, model: str | Path | None = None
+) -> Parts:
+    """Every check of a sweep, before any case runs; its chunks of (index, scenario).
 
     Raises:
         ScenarioError: a case's values or the chunk size are not allowed.
         WorkspaceError: a case's path cannot be followed.
         LimitError: the sweep or one of its chunks would exceed a limit.
     """
-    from agrosim.engines import get
     from agrosim.model import load_parameters
 
     size = check_chunk_size(chunk_size) if chunk_size is not None else DEFAULT_CHUNK[grid.engine]
@@ -517,6 +507,38 @@ def run_sweep(
         s.check(arm)
     parts = list(chunks(cases, size))
     check_budget(grid, parts, model)
+    return parts
+
+
+def run_sweep(
+    grid: SweepGrid,
+    chunk_size: int | None = None,
+    model: str | Path | None = None,
+    scheduler: str | None = None,
+    nthread: int | None = None,
+    progress: Callable[[int], None] | None = None,
+    strict: bool = True,
+    parts: Parts | None = None,
+) -> list[dict[str, Any]]:
+    """Run every case of ``grid``; rows in grid order. ``progress(n)`` is told of finished cases.
+
+    Without ``scheduler`` the chunks run in this process (one rollout thread or numba thread per
+    core); with it, each chunk is a task on the Dask cluster at that address. Every case and its
+    cost is checked before the first one runs. With ``strict`` (the default here; the command
+    line's ``--strict``) a case that goes unstable stops the sweep; else it is reported in its
+    row and the sweep goes on.
+
+    ``parts`` are those :func:`prepare_sweep` returned, if it was called already.
+
+    Raises:
+        ScenarioError: a case's values or the chunk size are not allowed.
+        WorkspaceError: a case's path cannot be followed.
+        LimitError: the sweep or one of its chunks would exceed a limit.
+    """
+    from agrosim.engines import get
+
+    if parts is None:
+        parts = prepare_sweep(grid, chunk_size, model)
     rows: list[dict[str, Any]] = []
     if scheduler is None:
         # One engine, and so one persistent thread pool, for every chunk.

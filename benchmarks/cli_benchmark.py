@@ -1,0 +1,112 @@
+"""Command-line benchmark: each target of the instant command line, beside a bare interpreter.
+
+Run: ``python benchmarks/cli_benchmark.py [--repeat N]``.
+
+Every figure is the median wall time of N fresh processes, measured in this run beside
+``python -c pass`` (these machines are shared and noisy, so the bare interpreter is the
+baseline). Targets: ``agrosim --help`` and argument errors within 0.3 s of the bare interpreter
+(arguments are checked before MuJoCo, Pinocchio, numba, Dask or matplotlib is imported);
+``agrosim simulate --variant III --out DIR`` on MuJoCo in at most 0.7 s; the numba kernels
+compiled once and cached (``cache=True``): a warm run (cache filled) against a cold one (an
+empty ``NUMBA_CACHE_DIR``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+PY = sys.executable
+
+
+def wall(args: list[str], env: dict[str, str] | None = None, expect: int | None = 0) -> float:
+    """Wall time of one fresh process [s]."""
+    t = time.perf_counter()
+    r = subprocess.run(args, capture_output=True, text=True, env=env, check=False)
+    took = time.perf_counter() - t
+    if expect is not None and r.returncode != expect:
+        raise SystemExit(f"{' '.join(args)} exited {r.returncode}: {r.stderr.strip()}")
+    return took
+
+
+def median(f, n: int) -> float:  # type: ignore[no-untyped-def]
+    return statistics.median(f() for _ in range(n))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=5, help="runs per figure (median)")
+    n = parser.parse_args().repeat
+    work = Path(tempfile.mkdtemp(prefix="agrosim-cli-bench-"))
+    env = {k: v for k, v in os.environ.items() if not k.startswith("AGROSIM_")}
+    agrosim = [PY, "-m", "agrosim"]
+    try:
+        bare = median(lambda: wall([PY, "-c", "pass"]), n)
+        rows = []
+
+        def near_bare(label: str, args: list[str], expect: int) -> None:
+            t = median(lambda: wall(agrosim + args, env, expect), n)
+            rows.append((label, "≤ bare + 0.30 s", t, t - bare <= 0.30))
+
+        near_bare("`agrosim --help`", ["--help"], 0)
+        near_bare(
+            "argument error: a value (`simulate --vmax 0 --amax 1`)",
+            ["simulate", "--vmax", "0", "--amax", "1"],
+            2,
+        )
+        near_bare(
+            "argument error: a flag (`sweep … --threads 0`)",
+            ["sweep", "--vmax", "1", "--amax-ratio", "5", "--threads", "0", "--out", str(work)],
+            2,
+        )
+        bad = work / "bad.toml"
+        bad.write_text("vmax_mps = 'fast'\namax_ratio = 5.0\n")
+        near_bare(
+            "argument error: a file (`sweep --grid bad.toml`)",
+            ["sweep", "--grid", str(bad), "--out", str(work / "o")],
+            2,
+        )
+        near_bare(
+            "argument error: a model (`--model /nonexistent.xml reproduce`)",
+            ["--model", "/nonexistent.xml", "reproduce", "--out", str(work / "o")],
+            2,
+        )
+        out = work / "III"
+        t = median(
+            lambda: wall([*agrosim, "simulate", "--variant", "III", "--out", str(out)], env), n
+        )
+        rows.append(("`simulate --variant III --out DIR` (MuJoCo)", "≤ 0.70 s", t, t <= 0.70))
+        rk4 = [*agrosim, "simulate", "--variant", "III", "--engine", "analytic-rk4"]
+        colds, warms = [], []
+        for _ in range(n):
+            cache = Path(tempfile.mkdtemp(prefix="numba-", dir=work))
+            with_cache = {**env, "NUMBA_CACHE_DIR": str(cache)}
+            colds.append(wall(rk4, with_cache))
+            warms.append(wall(rk4, with_cache))
+            shutil.rmtree(cache)
+        cold, warm = statistics.median(colds), statistics.median(warms)
+        rows.append(
+            ("`simulate … --engine analytic-rk4`, cold (empty numba cache)", "—", cold, True)
+        )
+        rows.append(
+            ("… warm (kernels cached by the cold run)", "≤ cold / 4", warm, warm <= cold / 4)
+        )
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    print(f"bare interpreter (`python -c pass`): {bare:.3f} s (median of {n})")
+    print()
+    print("| target | required | measured (median) | − bare | met |")
+    print("|---|---|---|---|---|")
+    for label, required, t, ok in rows:
+        print(f"| {label} | {required} | {t:.3f} s | {t - bare:+.3f} s | {'yes' if ok else 'no'} |")
+
+
+if __name__ == "__main__":
+    main()
