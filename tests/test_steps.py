@@ -142,3 +142,23 @@ def test_the_adaptive_engine_is_refused_when_it_would_need_too_many_steps():
         engines.get("analytic").simulate(plan)
     assert err.value.setting == "adaptive_steps"
     assert err.value.value == pytest.approx(8.163e5 * plan.end_time_s / 1.1, rel=1e-3)
+
+
+@pytest.mark.parametrize(
+    "kw",
+    [{}, {"stiffness_nm_per_rad": 1e8}, {"damping_nms_per_rad": 2e4}, {"payload_kg": 3.0},
+     {"compensation": "feedback"}],
+)  # fmt: skip
+def test_path_linearisation_is_the_modes_modules_and_its_bound_holds(kw):
+    plan = build_plan(variant("III", **kw))
+    modes = plan.modes
+    for p, (M, C, K) in zip(modes.poses_m, modes.matrices, strict=True):
+        q_cmd = inverse(plan.arm, p, plan.reference.branch)
+        _, M_ref, C_ref, K_ref = paper_drive_matrices(
+            plan.arm, q_cmd, plan.stiffness_nm_per_rad, plan.damping_nms_per_rad
+        )
+        np.testing.assert_allclose(M, M_ref, rtol=1e-12)
+        np.testing.assert_array_equal(C, C_ref)
+        np.testing.assert_allclose(K, K_ref, rtol=1e-12)
+    exact = modes.fastest_rate_per_s
+    assert exact <= modes.rate_bound_per_s <= 3 * exact  # an upper bound, and not a loose one

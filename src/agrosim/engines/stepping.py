@@ -31,7 +31,7 @@ class Step:
     default_s: float
     """The engine's default step [s]."""
     rate_per_s: float
-    """|λ| of the fastest mode along the path [1/s]."""
+    """|λ| of the fastest mode along the path, or an upper bound on it [1/s]."""
     max_rate: float
     """The engine's largest accepted h·|λ|."""
 
@@ -75,6 +75,9 @@ def choose_step(
             and the largest step that divides the sample period and meets the criterion.
     """
     modes = plan.modes
+    candidate = requested_s if requested_s is not None else default_s
+    if candidate * modes.rate_bound_per_s <= max_rate:  # cleared without solving for the modes
+        return Step(candidate, candidate, modes.rate_bound_per_s, max_rate)
     rate = modes.fastest_rate_per_s
     # The fewest steps per sample that meet h·|λ| ≤ max_rate.
     per_sample = max(1, math.ceil(sample_period_s * rate / max_rate * (1 - 1e-12)))

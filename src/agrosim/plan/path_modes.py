@@ -4,12 +4,14 @@ Before integrating, an engine must know how fast the plant can move: an explicit
 accurate only while h·|λ| is small for every eigenvalue λ of the linearised arm, and an adaptive
 solver needs about |λ| T steps for a run of length T. Here the arm with the plan's drive is
 linearised at rest at :data:`~agrosim.choices.PATH_MODE_SAMPLES` poses along the commanded line
-(IK of equally spaced points, both ends included), each held at its static equilibrium
-(:func:`agrosim.physics.modes.paper_drive_matrices`: M(q*), C = diag(c), K = diag(k) + ∂G/∂q(q*))
-and its modes found by :func:`agrosim.physics.modes.quadratic_modes`. The fastest eigenvalue over
-all poses bounds the step; an eigenvalue with Re λ > 0 means the arm cannot rest there (the drives
-are softer than gravity's negative stiffness); the distance between P undeflected (at the
-command) and P at rest (at the equilibrium) is the static deflection.
+(IK of equally spaced points, both ends included), each held at its static equilibrium with the
+matrices of :func:`agrosim.physics.modes.paper_drive_matrices` (M(q*), C = diag(c),
+K = diag(k) + ∂G/∂q(q*)). The fastest eigenvalue over all poses, from
+:func:`agrosim.physics.modes.quadratic_modes`, bounds the step; a cheap upper bound on it
+(:func:`rate_bound`) is tried first, so that the paper's arm needs no eigenvalue problem (and no
+scipy) at all. Where the arm has no equilibrium, or K is not positive definite (the drives are
+softer than gravity's negative stiffness), it cannot rest; the distance between P undeflected
+(at the command) and P at rest (at the equilibrium) is the static deflection.
 
 The linearisation is at rest: the velocity terms h(q, q̇), quadratic in q̇, drop out. Along this
 arm's paths they change the drive stiffness by less than 1 % (m l² θ̇² ≈ 200 N·m/rad at 2π rad/s,
@@ -25,8 +27,10 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
 
 from agrosim.choices import (
+    DAMPER,
     DEFAULT_DAMPER,
     DEFLECTION_WARNING_FRACTION,
     PATH_MODE_SAMPLES,
@@ -36,28 +40,46 @@ from agrosim.choices import (
 from agrosim.errors import SimulationError
 from agrosim.model import ArmParameters
 from agrosim.physics.dynamics import gravity_jacobian, mass_matrix
+from agrosim.physics.equilibrium import static_equilibrium
 from agrosim.physics.kinematics import format_point, forward, inverse
 
 if TYPE_CHECKING:
     from agrosim.physics.modes import Mode
 
-UNSTABLE_TOLERANCE = 1e-9
-"""Re λ / |λ| above which a mode counts as growing (well above QZ's ~1e-14 rounding)."""
-
 Point = tuple[float, float, float]
+Array = NDArray[np.float64]
 
 
-@dataclass(frozen=True)
+def rate_bound(M: Array, C: Array, K: Array) -> float:
+    """An upper bound on |λ| for every eigenvalue of M λ² + C λ + K [1/s].
+
+    With A = M⁻¹C, B = M⁻¹K and a unit eigenvector φ, λ²φ = −λAφ − Bφ gives
+    |λ|² ≤ ‖A‖ |λ| + ‖B‖, so |λ| ≤ (‖A‖ + √(‖A‖² + 4‖B‖)) / 2 (spectral norms). For this arm it
+    is within a factor 2 of the fastest |λ|, and costs no eigenvalue problem.
+    """
+    a = float(np.linalg.norm(np.linalg.solve(M, C), 2))
+    b = float(np.linalg.norm(np.linalg.solve(M, K), 2))
+    return 0.5 * (a + np.sqrt(a * a + 4.0 * b))
+
+
+@dataclass(frozen=True, eq=False)
 class PathModes:
-    """The fastest linearised mode along a path, where it is, and the largest static deflection."""
+    """The arm linearised at rest along a path: how fast it moves, where it cannot rest, its sag.
 
-    fastest: Mode
-    """The mode with the largest |λ| over every sampled pose."""
-    fastest_at_m: Point
-    """P at the pose of :attr:`fastest` [m]."""
+    The fastest mode itself (:attr:`fastest`, a quadratic eigenvalue problem solved by
+    :mod:`agrosim.physics.modes`) is computed only when asked for; :attr:`rate_bound_per_s`,
+    a bound on it from norms alone, clears most steps without it.
+    """
+
+    poses_m: Array
+    """The commanded points P at which the arm is linearised (n, 3) [m]."""
+    matrices: tuple[tuple[Array, Array, Array], ...]
+    """(M, C, K) at each pose: at its static equilibrium, or at the command where it has none."""
+    rate_bound_per_s: float
+    """An upper bound on |λ| over every pose and mode [1/s] (:func:`rate_bound`)."""
     unstable_at_m: Point | None
-    """P at the first pose without a stable equilibrium (none, or a mode with Re λ > 0), or
-    ``None`` [m]."""
+    """P at the first pose without a stable equilibrium (none, or K not positive definite,
+    so that a mode grows), or ``None`` [m]."""
     max_deflection_m: float
     """Largest distance between P undeflected (at the command) and P at rest [m], over the
     poses where the arm can rest."""
@@ -65,6 +87,29 @@ class PathModes:
     """P (commanded) where that deflection is largest [m]."""
     reach_m: float
     """The arm's reach l2 + l3 [m], the scale of :attr:`max_deflection_m`."""
+
+    @functools.cached_property
+    def _fastest(self) -> tuple[Mode, int]:
+        from agrosim.physics.modes import quadratic_modes  # scipy.linalg, only when needed
+
+        best: tuple[Mode, int] | None = None
+        for i, (M, C, K) in enumerate(self.matrices):
+            for mode in quadratic_modes(M, C, K):
+                if best is None or mode.omega_n_rad_s > best[0].omega_n_rad_s:
+                    best = (mode, i)
+        assert best is not None  # at least one pose, three modes
+        return best
+
+    @property
+    def fastest(self) -> Mode:
+        """The mode with the largest |λ| over every sampled pose."""
+        return self._fastest[0]
+
+    @property
+    def fastest_at_m(self) -> Point:
+        """P at the pose of :attr:`fastest` [m]."""
+        p = self.poses_m[self._fastest[1]]
+        return (float(p[0]), float(p[1]), float(p[2]))
 
     @property
     def fastest_rate_per_s(self) -> float:
@@ -78,17 +123,15 @@ class PathModes:
         the sample rate, so that maxima taken over the samples may miss its peaks.
         """
         out = []
-        mode = self.fastest
-        if (
-            sample_period_s is not None
-            and not mode.overdamped
-            and mode.f_d_hz > 0.5 / sample_period_s
-        ):
-            out.append(
-                f"the arm's fastest mode oscillates at {mode.f_d_hz:.4g} Hz, above half the "
-                f"{1 / sample_period_s:g} Hz sample rate: the maxima over the samples may miss "
-                "its peaks"
-            )
+        nyquist_hz = 0.5 / sample_period_s if sample_period_s is not None else np.inf
+        if self.rate_bound_per_s / (2 * np.pi) > nyquist_hz:  # else no mode can be that fast
+            mode = self.fastest
+            if not mode.overdamped and mode.f_d_hz > nyquist_hz:
+                out.append(
+                    f"the arm's fastest mode oscillates at {mode.f_d_hz:.4g} Hz, above half the "
+                    f"{2 * nyquist_hz:g} Hz sample rate: the maxima over the samples may miss "
+                    "its peaks"
+                )
         if self.unstable_at_m is not None:
             out.append(
                 f"the arm cannot rest at P = {format_point(np.array(self.unstable_at_m))} m: "
@@ -150,27 +193,28 @@ def _path_modes(
     branch: Branch,
     damper: DamperReading,
 ) -> PathModes:
-    from agrosim.physics.modes import paper_drive_matrices, quadratic_modes  # scipy.linalg
-
+    DAMPER.check(damper)  # no effect at rest (agrosim.physics.modes)
     u = np.linspace(0.0, 1.0, PATH_MODE_SAMPLES)[:, None]
     p_cmd = np.asarray(start) + u * (np.subtract(end, start))
     q_cmd = inverse(arm, p_cmd, branch)
-    fastest: tuple[float, Mode, int] | None = None
+    kk, C = np.asarray(k), np.diag(c)
+    matrices = []
     unstable: int | None = None
     q_rest = np.full_like(q_cmd, np.nan)
     for i, q in enumerate(q_cmd):
+        # The matrices of agrosim.physics.modes.paper_drive_matrices (tests/test_steps.py):
+        # M(q*), C = diag(c), K = diag(k) + ∂G/∂q(q*) at the equilibrium q* of the command.
         try:
-            q_rest[i], M, C, K = paper_drive_matrices(arm, q, k, c, damper)
+            q_eq = static_equilibrium(arm, q, kk)
+            q_rest[i] = q_eq
         except SimulationError:  # no equilibrium: the arm cannot rest here; linearise at q
-            M = mass_matrix(arm, q)
-            C, K = np.diag(c), np.diag(k) + gravity_jacobian(arm, q)
+            q_eq = q
             unstable = i if unstable is None else unstable
-        for mode in quadratic_modes(M, C, K):
-            if fastest is None or mode.omega_n_rad_s > fastest[0]:
-                fastest = (mode.omega_n_rad_s, mode, i)
-            if unstable is None and mode.eigenvalue.real > UNSTABLE_TOLERANCE * mode.omega_n_rad_s:
-                unstable = i
-    assert fastest is not None  # at least one pose, three modes
+        M = mass_matrix(arm, q_eq)
+        K = np.diag(kk) + gravity_jacobian(arm, q_eq)
+        if unstable is None and np.linalg.eigvalsh(0.5 * (K + K.T)).min() <= 0:
+            unstable = i  # with M > 0 and C ≥ 0 the rest is stable exactly when K > 0
+        matrices.append((M, C, K))
     rests = np.isfinite(q_rest).all(axis=-1)
     sag = np.zeros(len(q_cmd))
     sag[rests] = np.linalg.norm(forward(arm, q_rest[rests]) - forward(arm, q_cmd[rests]), axis=-1)
@@ -180,8 +224,9 @@ def _path_modes(
         return (float(p_cmd[i, 0]), float(p_cmd[i, 1]), float(p_cmd[i, 2]))
 
     return PathModes(
-        fastest=fastest[1],
-        fastest_at_m=point(fastest[2]),
+        poses_m=p_cmd,
+        matrices=tuple(matrices),
+        rate_bound_per_s=max(rate_bound(M, C, K) for M, C, K in matrices),
         unstable_at_m=None if unstable is None else point(unstable),
         max_deflection_m=float(sag[j]),
         deflection_at_m=point(j),
