@@ -6,7 +6,8 @@ Every figure is the median wall time of N fresh processes, measured in this run 
 ``python -c pass`` (these machines are shared and noisy, so the bare interpreter is the
 baseline). Targets: ``agrosim --help`` and argument errors within 0.3 s of the bare interpreter
 (arguments are checked before MuJoCo, Pinocchio, numba, Dask or matplotlib is imported);
-``agrosim simulate --variant III --out DIR`` on MuJoCo in at most 0.7 s; the numba kernels
+``agrosim simulate --variant III --out DIR`` on MuJoCo in at most 0.7 s, beside its floor (the
+imports of numpy, MuJoCo and matplotlib and one Agg figure, in a script); the numba kernels
 compiled once and cached (``cache=True``): a warm run (cache filled) against a cold one (an
 empty ``NUMBA_CACHE_DIR``).
 """
@@ -24,6 +25,20 @@ import time
 from pathlib import Path
 
 PY = sys.executable
+FLOOR = """
+import numpy, mujoco
+from matplotlib.figure import Figure
+fig = Figure(figsize=(7.5, 6.5))
+axes = fig.subplots(3, 1, sharex=True)
+t = numpy.linspace(0, 1.1, 1101)
+for ax in axes:
+    ax.plot(t, numpy.sin(t))
+    ax.grid(alpha=0.3)
+    ax.set_ylabel("Δp [mm]")
+fig.savefig({png!r}, dpi=120)
+"""
+"""What any ``simulate --out`` that runs MuJoCo and draws its figure with matplotlib's Agg pays
+before doing anything: the three imports and one three-panel figure."""
 
 
 def wall(args: list[str], env: dict[str, str] | None = None, expect: int | None = 0) -> float:
@@ -78,11 +93,17 @@ def main() -> None:
             ["--model", "/nonexistent.xml", "reproduce", "--out", str(work / "o")],
             2,
         )
+        floor = work / "floor.py"
+        floor.write_text(FLOOR.format(png=work / "floor.png"))
+        floor_t = median(lambda: wall([PY, str(floor)], env), n)
         out = work / "III"
         t = median(
             lambda: wall([*agrosim, "simulate", "--variant", "III", "--out", str(out)], env), n
         )
         rows.append(("`simulate --variant III --out DIR` (MuJoCo)", "≤ 0.70 s", t, t <= 0.70))
+        rows.append(
+            ("… its floor: import numpy, mujoco, matplotlib; one Agg figure", "—", floor_t, True)
+        )
         rk4 = [*agrosim, "simulate", "--variant", "III", "--engine", "analytic-rk4"]
         colds, warms = [], []
         for _ in range(n):

@@ -32,7 +32,6 @@ from agrosim.choices import (
     TABLE1_VARIANTS,
 )
 from agrosim.errors import AgrosimError, LimitError, ScenarioError
-from agrosim.scenario import budget
 
 if TYPE_CHECKING:
     from agrosim.outputs.files import OutputFolder
@@ -120,6 +119,8 @@ def _threads(value: str) -> int:
         n = int(value)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{value!r} is not a whole number") from None
+    from agrosim.scenario import budget
+
     try:
         return budget.check_threads(n, "--threads")
     except ScenarioError as exc:
@@ -136,10 +137,14 @@ def _seconds(value: str) -> float:
     return x
 
 
-def _checked(parse: Callable[[str], int]) -> Callable[[str], int]:
+def _checked(parse: str) -> Callable[[str], int]:
+    """``agrosim.scenario.budget``'s ``parse`` as an argument type (imported when used)."""
+
     def wrapped(value: str) -> int:
+        from agrosim.scenario import budget
+
         try:
-            return parse(value)
+            return int(getattr(budget, parse)(value))
         except ScenarioError as exc:
             raise argparse.ArgumentTypeError(str(exc)) from None
 
@@ -227,14 +232,14 @@ def _common_args(p: argparse.ArgumentParser, out: str | None, out_required: bool
     g.add_argument(
         "--max-memory",
         metavar="SIZE",
-        type=_checked(budget.parse_size),
+        type=_checked("parse_size"),
         help="memory a run may use, e.g. 8G (default "
-        f"{budget.format_bytes(choices.MAX_MEMORY_BYTES)}, or ${choices.MAX_MEMORY_ENV})",
+        f"{choices.MAX_MEMORY_BYTES / 2**30:g} GiB, or ${choices.MAX_MEMORY_ENV})",
     )
     g.add_argument(
         "--max-steps",
         metavar="N",
-        type=_checked(budget.parse_steps),
+        type=_checked("parse_steps"),
         help=f"steps the adaptive engine may take per case (default {choices.MAX_ADAPTIVE_STEPS:,},"
         f" or ${choices.MAX_ADAPTIVE_STEPS_ENV})",
     )
@@ -588,6 +593,7 @@ def cmd_render(a: argparse.Namespace) -> int:
         from agrosim.outputs.files import staged_output
         from agrosim.outputs.render import frame_count, memory_bytes, render_run
         from agrosim.plan import build_plan
+        from agrosim.scenario import budget
 
         plan = build_plan(s, a.model)
         frames = frame_count(settings, plan.end_time_s)
@@ -785,7 +791,9 @@ def _advice(exc: LimitError, a: argparse.Namespace) -> str:
             else ""
         )
         return f"{other}raise --max-steps (to{need} or more) or ${choices.MAX_ADAPTIVE_STEPS_ENV}"
-    need = f" {budget.format_bytes(1.25 * exc.value).replace(' ', '')}" if exc.value else ""
+    from agrosim.scenario.budget import format_bytes
+
+    need = f" {format_bytes(1.25 * exc.value).replace(' ', '')}" if exc.value else ""
     chunk = "use a smaller --chunk-size, " if "chunk" in str(exc) else ""
     step = "a larger --timestep, " if getattr(a, "timestep", None) else ""
     shorter = "make the run shorter (--tail, --vmax, --amax), " if a.command != "sweep" else ""
@@ -814,6 +822,7 @@ def _main(argv: Sequence[str] | None) -> int:
         if not hasattr(a, "model"):
             a.model = None
         from agrosim.model.files import resolve
+        from agrosim.scenario import budget
 
         resolve(a.model)  # a missing model fails now, before any work
         budget.current()  # a bad $AGROSIM_MAX_MEMORY or $AGROSIM_MAX_STEPS too

@@ -49,7 +49,9 @@ def plot_errors(results: SimulationResult | Sequence[SimulationResult], path: Pa
     The end of the motion (T) is marked; after it the arm settles at the end point.
     """
     runs = [results] if isinstance(results, SimulationResult) else list(results)
-    fig = Figure(figsize=(7.5, 6.5), layout="constrained")
+    fig = Figure(figsize=(7.5, 6.5))
+    # Fixed margins: a constrained layout would draw the figure twice (this is on every run).
+    fig.subplots_adjust(left=0.1, right=0.98, top=0.94, bottom=0.08, hspace=0.15)
     axes = fig.subplots(3, 1, sharex=True)
     for r in runs:
         label = f"{r.engine} ({r.scenario.name}, {r.scenario.damper})"
