@@ -83,6 +83,29 @@ def fixed_steps() -> dict[str, dict[float, float]]:
     return worst
 
 
+def own_choice() -> None:
+    print("each engine's own step against its default forced, variant III (same reference):")
+    for k in (1e8, 1e10):
+        plan = build_plan(variant("III", tail_s=0.1, stiffness_nm_per_rad=k))
+        lam = plan.modes.fastest_rate_per_s
+        ref = engines.get(
+            "analytic-rk4", timestep_s=step_for(REFERENCE_RATE, lam), check_step=False
+        ).simulate(plan)
+        scale = np.abs(ref.error).max()
+        for name in ("mujoco", "analytic-rk4"):
+            e = engines.get(name)
+            step = e.step_for(plan)  # type: ignore[attr-defined]
+            cells = []
+            for label, h in (("default", step.default_s), ("chosen", step.timestep_s)):
+                try:
+                    r = engines.get(name, timestep_s=h, check_step=False).simulate(plan)
+                    gap = f"{float(np.abs(r.error - ref.error).max() / scale):.2e}"
+                except Exception as exc:  # the default step may diverge
+                    gap = f"diverged ({type(exc).__name__})"
+                cells.append(f"{label} {h * 1e3:.4g} ms: {gap}")
+            print(f"  k = {k:.0e} N·m/rad, {name:12s} " + "   ".join(cells))
+
+
 def adaptive_steps() -> float:
     print("DOP853 (rtol 1e-10): radians of the fastest mode per step, variant III")
     largest = 0.0
@@ -111,4 +134,5 @@ def adaptive_steps() -> float:
 
 if __name__ == "__main__":
     fixed_steps()
+    own_choice()
     adaptive_steps()

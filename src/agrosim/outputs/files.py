@@ -73,7 +73,12 @@ def hold_signal(signum: int) -> None:
 
 
 @contextlib.contextmanager
-def _signals_held() -> Iterator[None]:
+def signals_held_off() -> Iterator[None]:
+    """Hold SIGINT, SIGTERM and SIGHUP (through the command line's handler) until the block ends.
+
+    For steps that must not be cut in half: moving files into place, starting a child process
+    (a signal inside ``Popen`` would leave the child running, unknown to anyone).
+    """
     global _held
     _held += 1
     try:
@@ -228,7 +233,7 @@ class OutputFolder:
         new = sorted(tmp.iterdir())
         names = [item.name for item in new]
         old = _manifest_files(self.path) or []
-        with _signals_held():
+        with signals_held_off():
             trash = Path(tempfile.mkdtemp(prefix=f"{REPLACED}{os.getpid()}-", dir=self.path))
             _staged.add(trash)
             moved: list[str] = []

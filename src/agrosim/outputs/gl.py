@@ -1,10 +1,11 @@
 """Choosing MuJoCo's offscreen OpenGL backend, before MuJoCo is imported.
 
 MuJoCo fixes its backend (``MUJOCO_GL``) when it is first imported, so this module imports only
-the standard library: the command line picks a backend here, then imports the renderer. A backend
-is tried in a child process (MuJoCo cannot switch in this one); the child is killed if this
-process is interrupted or terminated while it runs (``subprocess.run`` kills it on any exception,
-and the command line turns SIGTERM into one), so no probe outlives its parent.
+the standard library (and :mod:`agrosim.outputs.files`, which does too): the command line picks a
+backend here, then imports the renderer. A backend is tried in a child process (MuJoCo cannot
+switch in this one); signals are held off while the child starts, and it is killed if this
+process is interrupted or terminated while it runs (the command line turns SIGTERM into an
+exception), so no probe outlives its parent.
 """
 
 from __future__ import annotations
@@ -34,23 +35,34 @@ def probe(name: str) -> str | None:
         "import mujoco; m = mujoco.MjModel.from_xml_string('<mujoco/>'); "
         "r = mujoco.Renderer(m, 16, 16); r.render(); r.close()"
     )
+    from agrosim.outputs.files import signals_held_off
+
     env = {**os.environ, "MUJOCO_GL": name}
+    child: subprocess.Popen[str] | None = None
     try:
-        r = subprocess.run(
-            [sys.executable, "-c", code],
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=PROBE_TIMEOUT_S,
-            check=False,
-        )
+        with signals_held_off():  # a signal inside Popen would leave the child unknown
+            child = subprocess.Popen(
+                [sys.executable, "-c", code],
+                env=env,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.PIPE,
+                text=True,
+            )
+        _, err = child.communicate(timeout=PROBE_TIMEOUT_S)
     except subprocess.TimeoutExpired:
+        child.kill()  # type: ignore[union-attr]
+        child.wait()  # type: ignore[union-attr]
         return f"it did not answer within {PROBE_TIMEOUT_S:g} s"
-    if r.returncode == 0:
+    except BaseException:  # an interrupt: the probe must not outlive us
+        if child is not None:
+            child.kill()
+            child.wait()
+        raise
+    if child.returncode == 0:
         return None
-    lines = [line.strip() for line in r.stderr.splitlines() if line.strip()]
+    lines = [line.strip() for line in err.splitlines() if line.strip()]
     useful = [x for x in lines if not x.startswith(("Traceback", "File ", "warnings.warn", "^"))]
-    return (useful or lines or [f"exit code {r.returncode}"])[-1][:200]
+    return (useful or lines or [f"exit code {child.returncode}"])[-1][:200]
 
 
 def backend_works(name: str) -> bool:

@@ -110,8 +110,14 @@ def _item(
     c_abs = c_rel = None
     if status == "disagrees":
         if corrected is None or corrected_value is None:
-            raise AssertionError(f"{id_} disagrees but has no corrected expression")
-        c_abs, c_rel = max_errors(corrected_value, reference)
+            # The printed formula is right for the paper's arm but not for this model file (its
+            # centres of mass are not at mid-link, or it has axial inertia): reported as such.
+            note = (note + "; " if note else "") + (
+                "no erratum: the model file departs from the paper's assumptions (centres of "
+                "mass at mid-link, no axial inertia), which this printed formula relies on"
+            )
+        else:
+            c_abs, c_rel = max_errors(corrected_value, reference)
     else:
         corrected = None
     return AuditItem(id_, status, abs_e, rel_e, unit, printed, judge, corrected, c_abs, c_rel, note)
