@@ -217,14 +217,16 @@ def render_run(plan: Plan, r: SimulationResult, out: Path, settings: RenderSetti
     writer.send(None)  # start the encoder
     gif, keep = [], max(1, settings.fps // 10)
     n = frame_count(settings, float(r.t[-1]))
-    key = {0: "start", n // 2: "middle", n - 1: "end"}
+    key: dict[int, list[str]] = {}
+    for f, name in ((0, "start"), (n // 2, "middle"), (n - 1, "end")):
+        key.setdefault(f, []).append(name)  # one frame may be several (a run of one or two)
     try:
         for f, img in enumerate(frames(plan, r, settings)):
             writer.send(img)
             if f % keep == 0:
                 gif.append(Image.fromarray(img).resize((settings.width // 2, settings.height // 2)))
-            if f in key:
-                Image.fromarray(img).save(out / f"frame_{key[f]}.png")
+            for name in key.get(f, []):
+                Image.fromarray(img).save(out / f"frame_{name}.png")
     except BaseException:  # an error or an interrupt: no video, and no ffmpeg left running
         try:
             writer.throw(_Abort)
