@@ -94,7 +94,7 @@ def main() -> None:
             2,
         )
         floor = work / "floor.py"
-        floor.write_text(FLOOR.format(png=work / "floor.png"))
+        floor.write_text(FLOOR.format(png=str(work / "floor.png")))
         floor_t = median(lambda: wall([PY, str(floor)], env), n)
         out = work / "III"
         t = median(
