@@ -63,6 +63,13 @@ EngineName = Literal["mujoco", "analytic", "analytic-rk4"]
 adaptive-step solver; ``analytic-rk4``: the analytic model, fixed-step RK4, compiled, batched."""
 ControlTiming = Literal["midpoint", "start"]
 """Which instant of a MuJoCo step its held command is taken at."""
+ShaperName = Literal["none", "zv", "zvd", "ei", "zv2", "zvd2"]
+"""Input shaper of the path's time law (:mod:`agrosim.control.shaping`): none; zero vibration
+(ZV), zero vibration and derivative (ZVD) or extra-insensitive (EI) on the arm's lowest mode;
+``zv2``, ``zvd2``: ZV or ZVD on each of the two lowest modes, convolved."""
+ShaperPose = Literal["end", "mid-braking", "start"]
+"""The pose whose linearised modes a shaper is designed for: the segment's end pose (where the
+arm rings after braking), the middle of braking, or the start pose."""
 
 DEFAULT_DAMPER: DamperReading = "absolute"
 DEFAULT_BRANCH: Branch = "up"
@@ -73,6 +80,10 @@ DEFAULT_COMPENSATION: CompensationName = "none"
 DEFAULT_INTEGRATOR: Integrator = "RK4"
 DEFAULT_ENGINE: EngineName = "mujoco"
 DEFAULT_CONTROL_TIMING: ControlTiming = "midpoint"
+DEFAULT_SHAPER: ShaperName = "none"
+DEFAULT_SHAPER_POSE: ShaperPose = "end"
+DEFAULT_SHAPED_KIND: ShaperName = "zvd"
+"""The shaper that ``--compensation shaped`` (no kind given) means."""
 
 DAMPER = Choice(
     "damper",
@@ -135,11 +146,89 @@ SCHEDULER_SCHEME = Choice(
     "tcp",
     "address scheme of the Dask scheduler (an address without one is tcp)",
 )
+SHAPER = Choice(
+    "shaper",
+    get_args(ShaperName),
+    DEFAULT_SHAPER,
+    "input shaper of the path's time law, designed on the arm's lowest mode(s)",
+)
+SHAPER_POSE = Choice(
+    "shaper_pose",
+    get_args(ShaperPose),
+    DEFAULT_SHAPER_POSE,
+    "pose whose linearised modes the shaper is designed for",
+)
 
 MODELLING_CHOICES: tuple[Choice, ...] = (DAMPER, PROFILE, BRANCH, INITIAL, EQUATIONS)
 """The choices the paper leaves open, crossed in the reproduction study's factorial."""
-SCENARIO_CHOICES: tuple[Choice, ...] = (DAMPER, PROFILE, BRANCH, INITIAL, COMPENSATION)
+SCENARIO_CHOICES: tuple[Choice, ...] = (
+    DAMPER,
+    PROFILE,
+    BRANCH,
+    INITIAL,
+    COMPENSATION,
+    SHAPER,
+    SHAPER_POSE,
+)
 """The choices that are fields of a scenario (``equations`` belongs to the analytic engines)."""
+
+SHAPED = "shaped"
+"""The command line's shorthand for input shaping: ``--compensation shaped[:KIND]`` means
+``--compensation none --shaper KIND``; ``COMPENSATION+shaped[:KIND]`` shapes on top of another
+compensation (e.g. ``feedforward+shaped:zvd``)."""
+
+
+def split_compensation(value: str) -> tuple[str, str | None]:
+    """A compensation value, or its shorthand, as (compensation, shaper or ``None``).
+
+    ``shaped`` → (``none``, :data:`DEFAULT_SHAPED_KIND`); ``shaped:KIND`` → (``none``, KIND);
+    ``COMP+shaped[:KIND]`` → (COMP, KIND); any other value → (value, ``None``): it names no
+    shaper. Both parts are checked against :data:`COMPENSATION` and :data:`SHAPER`.
+
+    Raises:
+        ScenarioError: an unknown compensation or shaper kind (one line, naming the allowed ones).
+    """
+    if not isinstance(value, str):
+        raise ScenarioError(f"compensation = {value!r} must be a string")
+    base, plus, shaped = value.partition("+")
+    if not plus and base.split(":")[0] == SHAPED:
+        base, shaped = COMPENSATION.default, value
+    if not shaped:
+        if base not in COMPENSATION.values:
+            raise ScenarioError(
+                f"compensation = {value!r} is unknown; use one of {', '.join(compensation_specs())}"
+            )
+        return base, None
+    head, _, kind = shaped.partition(":")
+    kinds = shaper_kinds()
+    if head != SHAPED or base not in COMPENSATION.values or (kind and kind not in kinds):
+        raise ScenarioError(
+            f"compensation = {value!r} is unknown; use one of {', '.join(compensation_specs())}"
+        )
+    return base, kind or DEFAULT_SHAPED_KIND
+
+
+def shaper_kinds() -> tuple[str, ...]:
+    """The shapers proper: every value of :data:`SHAPER` but its default (no shaping)."""
+    return tuple(v for v in SHAPER.values if v != SHAPER.default)
+
+
+def compensation_specs() -> tuple[str, ...]:
+    """Every value ``--compensation`` accepts, shorthand for shaping included (for messages)."""
+    kinds = "|".join(shaper_kinds())
+    return (*COMPENSATION.values, f"{SHAPED}[:{kinds}]", f"COMPENSATION+{SHAPED}[:KIND]")
+
+
+def compensation_label(compensation: str, shaper: str) -> str:
+    """The one-word name of a compensation and a shaper: ``feedforward+shaped:zvd`` and the like.
+
+    The inverse of :func:`split_compensation` (``shaped:KIND`` when there is only a shaper).
+    """
+    if shaper == SHAPER.default:
+        return compensation
+    shaped = f"{SHAPED}:{shaper}"
+    return shaped if compensation == COMPENSATION.default else f"{compensation}+{shaped}"
+
 
 # --- Run settings --------------------------------------------------------------------------------
 
@@ -225,3 +314,49 @@ FRONTIER_SEARCH_VMAX_MPS = (0.05, 12.0)
 """Range of the frontier's search over v_max [m/s]."""
 FRONTIER_MODEL_ERROR = "stiffness −10 %"
 """The controller-model error of the second frontier (the worst one for the feedforward)."""
+JOINT_SPEED_THRESHOLD_TOL_MPS = 1e-3
+"""Width of the bracket to which the v_max where a joint first exceeds
+:data:`JOINT_SPEED_LIMIT_RAD_S` (a_max = :data:`AMAX_PER_VMAX_PER_S` · v_max) is bisected [m/s]."""
+MOTION_MAXIMA_TAIL_S = 0.01
+"""Tail of runs whose only results are maxima over the motion 0 ≤ t ≤ T [s] (the factorial, the
+fit, its valley): the batched engine stops each case at T + tail, and its maxima over t ≤ T do
+not depend on the tail."""
+FIT_MISFIT_LEVELS = (0.01, 0.05)
+"""Misfit levels (largest |relative difference| from the three published maxima) at which the
+fit's valley reports the ranges of k and c/k."""
+FIT_VALLEY_STIFFNESS_SPAN = (0.72, 1.6)
+"""The valley's grid of k spans these multiples of the fitted k (log-spaced)."""
+FIT_VALLEY_LAG_SPAN = (0.9, 1.1)
+"""The valley's grid of c/k spans these multiples of the fitted c/k (evenly spaced)."""
+FIT_VALLEY_GRID = (7, 5)
+"""Points of the valley's simulated grid, k × c/k; between them each variant's maximum is
+interpolated by a bicubic spline (checked against direct runs in every reproduction)."""
+FIT_VALLEY_FINE = 401
+"""Points per axis of the fine grid the interpolated misfit is evaluated on."""
+ENGINE_AGREEMENT_M = 2e-6
+"""Largest pointwise gap of Δp(t) allowed between MuJoCo (RK4, its default step) and the analytic
+engine over the Table 1 variants and both damper readings [m] (asserted by the tests)."""
+
+# --- Modes and input shaping ---------------------------------------------------------------------
+
+EI_VTOL = 0.05
+"""V_tol of the extra-insensitive shaper, and the residual vibration under which a shaper's
+frequency error counts as tolerated (its insensitivity band) [1]."""
+SHAPING_ERRORS = tuple(round(0.1 * i, 1) for i in range(-3, 4))
+"""The controller's frequency errors δ of the robustness study's runs, −30 … +30 % [1] (the
+theory curves beside them are drawn on a fine grid)."""
+SHAPING_COMBINATION_ERROR = -0.10
+"""The controller's drive-stiffness error of the combination study (feedforward with and without
+shaping): k_controller = (1 − 0.10) k [1]."""
+RING_MATCH_TOLERANCE = 0.01
+"""Largest relative gap between the fitted ring's frequency and a linearised mode's for the
+ring to count as the arm's natural oscillation [1]."""
+SETTLE_BAND_M = 1e-4
+"""Distance from its rest offset within which the ringing arm counts as settled [m]."""
+RING_MODES = 3
+"""Damped sinusoids fitted to the ring after braking: the arm's three modes (the in-plane
+shoulder mode, the joint-1 swing and the elbow mode)."""
+MODES_ALONG_SAMPLES = 11
+"""Poses along a path at which ``agrosim modes --path`` linearises the arm."""
+MODAL_MAP_STEP_M = 0.05
+"""Grid spacing of the workspace map of the lowest natural frequency [m]."""

@@ -1,10 +1,11 @@
 """Every figure agrosim draws, as files (matplotlib's Agg backend, no display).
 
-The error against time (like the paper's Figs 2–4), the speed–accuracy frontier, and a sweep's
-error against speed and its heat map. Figures are built with matplotlib's object API
-(``Figure``), without pyplot's global state and import cost; a time series longer than the
-figure is wide is drawn as its envelope (each pixel column's minimum and maximum), which looks
-the same and keeps drawing time and memory independent of the run's length.
+The error against time (like the paper's Figs 2–4), the speed–accuracy frontier, a sweep's
+error against speed and its heat map, the workspace map of the lowest mode, and the input
+shapers' robustness. Figures are built with matplotlib's object API (``Figure``), without
+pyplot's global state and import cost; a time series longer than the figure is wide is drawn as
+its envelope (each pixel column's minimum and maximum), which looks the same and keeps drawing
+time and memory independent of the run's length.
 """
 
 from __future__ import annotations
@@ -18,8 +19,11 @@ from matplotlib.figure import Figure
 
 from agrosim.choices import AMAX_PER_VMAX_PER_S, TOLERANCES_M
 from agrosim.engines.base import SimulationResult
+from agrosim.studies.modal_map import WorkspaceMap
 from agrosim.studies.robustness import Frontier
+from agrosim.studies.shaping import FEEDFORWARD, ShapingStudy
 from agrosim.studies.sweep import SweepGrid
+from agrosim.studies.valley import Valley
 
 AXES = ("x", "y", "z")
 STYLES = {"mujoco": "-", "analytic": "--"}
@@ -89,7 +93,7 @@ def plot_frontier(f: Frontier, path: Any) -> None:
         ax.text(
             f.joint_speed_limit_mps * 1.02,
             ax.get_ylim()[0] * 2,
-            "a joint > 2π rad/s",
+            f"a joint > 2π rad/s from {f.joint_speed_limit_mps:.3f} m/s",
             color="r",
             fontsize=8,
             rotation=90,
@@ -98,6 +102,31 @@ def plot_frontier(f: Frontier, path: Any) -> None:
     ax.set_ylabel("max ‖Δp‖ over the motion [mm]")
     ax.grid(alpha=0.3, which="both")
     ax.legend(title="compensation", fontsize=8)
+    fig.savefig(path, dpi=120)
+
+
+def plot_valley(valley: Valley, path: Any) -> None:
+    """The fit's misfit over k and c/k (interpolated), its misfit levels, grid and fit."""
+    from agrosim.choices import FIT_MISFIT_LEVELS
+
+    fig = Figure(figsize=(7.5, 4.8), layout="constrained")
+    ax = fig.subplots()
+    every = 2  # every other point of the fine grid is enough for the eye
+    k = 1e-3 * valley.fine_stiffness_nm_per_rad[::every]
+    lag = 1e3 * valley.fine_lag_s[::every]
+    pct = 100 * valley.fine_misfit[::every, ::every].T
+    filled = ax.contourf(k, lag, pct, levels=np.linspace(0, max(20, pct.min() + 1), 21))
+    fig.colorbar(filled, ax=ax, label="misfit: largest |max Δp_z vs paper| [%]")
+    lines = ax.contour(k, lag, pct, levels=[100 * x for x in FIT_MISFIT_LEVELS], colors="w")
+    ax.clabel(lines, fmt=lambda x: f"{x:g} %", fontsize=8)
+    kk, ll = np.meshgrid(1e-3 * valley.stiffness_nm_per_rad, 1e3 * valley.lag_s, indexing="ij")
+    ax.plot(kk.ravel(), ll.ravel(), "k.", ms=3, label="simulated grid")
+    ax.plot(
+        1e-3 * valley.fit_stiffness_nm_per_rad, 1e3 * valley.fit_lag_s, "r*", ms=10, label="fit"
+    )
+    ax.set_xlabel("drive stiffness k [kN·m/rad]")
+    ax.set_ylabel("damper lag c/k [ms]")
+    ax.legend(fontsize=8, loc="upper left")
     fig.savefig(path, dpi=120)
 
 
@@ -165,3 +194,79 @@ def _value(row: dict[str, Any], name: str) -> Any:
 def _order(x: Any) -> tuple[int, Any]:
     """Numbers in numeric order, anything else after them in text order."""
     return (0, x) if isinstance(x, (int, float)) else (1, str(x))
+
+
+def plot_workspace_map(
+    wmap: WorkspaceMap, path: Path, trace_rz: np.ndarray | None = None, title: str | None = None
+) -> None:
+    """The lowest oscillating mode's natural frequency over a vertical slice of the workspace.
+
+    Args:
+        wmap: The map (:func:`agrosim.studies.modal_map.workspace_map`).
+        path: The PNG to write.
+        trace_rz: Optional (n, 2) trace of a path as (reach r [m], height z [m]), drawn in red.
+        title: Figure title; default names the slice.
+    """
+    fig = Figure(figsize=(6.4, 6.8), layout="constrained")
+    ax = fig.subplots()
+    low = wmap.lowest_f_n_hz
+    mesh = ax.pcolormesh(wmap.r_m, wmap.z_m, low, shading="nearest", cmap="viridis")
+    fig.colorbar(mesh, ax=ax, label="lowest natural frequency f_n [Hz]")
+    if np.isfinite(low).sum() > 3:
+        cs = ax.contour(wmap.r_m, wmap.z_m, low, colors="w", linewidths=0.6, levels=8)
+        ax.clabel(cs, fontsize=7, fmt="%.1f")
+    if trace_rz is not None:
+        ax.plot(trace_rz[:, 0], trace_rz[:, 1], "r-", lw=2, label="path (r, z)")
+        ax.plot(*trace_rz[-1], "ro", ms=5)
+        ax.legend(loc="lower right", fontsize=8)
+    ax.set_xlabel("horizontal reach r [m]")
+    ax.set_ylabel("height z [m]")
+    ax.set_aspect("equal")
+    ax.grid(alpha=0.2)
+    ax.set_title(
+        title or "lowest mode of the arm at rest, any vertical half-plane through the base axis",
+        fontsize=9,
+    )
+    fig.savefig(path, dpi=110)
+
+
+def plot_shaping_robustness(study: ShapingStudy, path: Path) -> None:
+    """Residual vibration after braking against the controller's frequency error, per remedy.
+
+    Left: the lowest mode's V, theory (lines, Singer & Seering) and measured (markers); right:
+    the whole ring after braking, max ‖Δp − c0‖ over the tail, against the unshaped run's.
+    """
+    fig = Figure(figsize=(11.5, 4.6), layout="constrained")
+    axes = fig.subplots(1, 2)
+    d = 100 * np.asarray(study.errors)
+    for i, (name, runs) in enumerate(study.robustness.items()):
+        color = "k" if name == FEEDFORWARD else f"C{i}"
+        label = name if name == FEEDFORWARD else runs[0].label.split(":")[-1].upper()
+        if name in study.theory:
+            axes[0].plot(100 * study.theory_errors, study.theory[name][:, 0], "-", color=color)
+        style = "s--" if name == FEEDFORWARD else "o"
+        axes[0].plot(d, [r.measured[0] for r in runs], style, color=color, ms=4, label=label)
+        axes[1].plot(
+            d,
+            [r.ring_ratio for r in runs],
+            style + ("" if name == FEEDFORWARD else "-"),
+            color=color,
+            ms=4,
+            lw=0.8,
+            label=label,
+        )
+    for ax in axes:
+        ax.set_xlabel("controller's frequency error δ [%]  (its drive stiffness (1 + δ)² k)")
+        ax.set_yscale("log")
+        ax.set_ylim(1e-4, 2)
+        ax.grid(alpha=0.3, which="both")
+    axes[0].axhline(study.v_tol, color="0.4", lw=0.8, ls=":")
+    axes[0].set_ylabel("lowest mode's residual vibration V (shaped / unshaped)")
+    axes[0].set_title("lowest mode: theory (lines) and measured (markers)", fontsize=9)
+    axes[1].set_ylabel("ring after braking, max ‖Δp − c0‖ (against unshaped)")
+    axes[1].set_title("the whole ring (all three modes), measured", fontsize=9)
+    axes[0].legend(fontsize=8, ncol=2)
+    fig.suptitle(
+        f"Variant {study.variant}: shapers and the feedforward with a wrong model", fontsize=10
+    )
+    fig.savefig(path, dpi=110)

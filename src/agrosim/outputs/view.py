@@ -40,7 +40,7 @@ def check(plan: Plan) -> float:
     from agrosim.engines.mujoco import MujocoEngine
 
     dt = MujocoEngine().step_for(plan).timestep_s
-    end = plan.scenario.end_time_s
+    end = plan.end_time_s  # the plan's: a shaper lengthens the motion
     check_memory(
         memory_bytes(end, dt), f"the viewer's controls ({end / dt:,.0f} steps of {dt:g} s)"
     )
@@ -105,7 +105,7 @@ def view(
     scenario = plan.scenario
     dt = check(plan)
     m = prepare_model(plan, dt, base=scene_model(plan))
-    nstep = int(np.ceil(scenario.end_time_s / dt))
+    nstep = int(np.ceil(plan.end_time_s / dt))  # the plan's: a shaper lengthens the motion
     controls = step_controls(plan, dt, nstep)
     x0 = initial_state(m, plan.q0, controls[0])
     d = mujoco.MjData(m)

@@ -2,7 +2,9 @@
 
 scenario → :func:`build_plan` → :class:`Plan` → engine → result. The plan holds the arm as the
 model file describes it (what the controller knows), the plant (the same arm with the scenario's
-payload), the drive the engines simulate, the drive command, and the state at rest at t = 0.
+payload), the reference motion (the scenario's path and IK branch, its time law input-shaped if
+the scenario names a shaper, :mod:`agrosim.control.schedule`), the drive the engines simulate,
+the drive command along that reference, and the state at rest at t = 0.
 Engines read a plan; they never call back into the checks, the kinematics or the control layer.
 """
 
@@ -11,11 +13,12 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from agrosim.choices import SHAPER
 from agrosim.control.command import DriveCommand, build_command, command_bytes
 from agrosim.control.compensation import effective_drive
 from agrosim.model import ArmParameters, load_parameters
@@ -25,6 +28,9 @@ from agrosim.plan.path_modes import PathModes, path_modes
 from agrosim.scenario import LinePath, Scenario
 from agrosim.scenario.budget import check_memory
 from agrosim.scenario.path import Reference
+
+if TYPE_CHECKING:
+    from agrosim.control.shaping import Shaper
 
 Array = NDArray[np.float64]
 
@@ -39,8 +45,8 @@ class Outline:
     scenario: Scenario
     """What is simulated."""
     reference: Reference
-    """The commanded motion (the scenario's own line and timing unless a compensation
-    reshapes its timing)."""
+    """The commanded motion: the scenario's line and IK branch, its time law shaped if the
+    scenario names a shaper."""
     model_file: Path
     """The arm's MJCF file."""
     nominal: ArmParameters
@@ -59,7 +65,7 @@ class Outline:
 
     @property
     def duration_s(self) -> float:
-        """Motion time T [s]."""
+        """Motion time [s]: the path's T, plus the shaper's delay when shaped."""
         return self.reference.duration_s
 
     @property
@@ -94,6 +100,8 @@ class Plan(Outline):
     """θ_cmd(t), θ̇_cmd(t)."""
     q0: Array = field(repr=False)
     """Link angles at rest at t = 0 [rad]: static equilibrium, or the command (undeflected)."""
+    shaper: Shaper | None = None
+    """The input shaper of the reference's time law (``None``: unshaped)."""
 
     def p_cmd(self, t: Array) -> Array:
         """The commanded point P at times ``t`` [s], ``t.shape + (3,)`` [m]."""
@@ -102,33 +110,54 @@ class Plan(Outline):
     def drive_settings(self) -> dict[str, Any]:
         """The plant's drive, the compensation and the payload, for a result's settings."""
         k, c = self.scenario.drive_parameters(self.nominal)
-        return {
+        out = {
             "stiffness_nm_per_rad": k.tolist(),
             "damping_nms_per_rad": c.tolist(),
             "compensation": self.scenario.compensation,
             "payload_kg": self.scenario.payload_kg,
         }
+        if self.shaper is not None:
+            out["shaper"] = {
+                "name": self.scenario.shaper,
+                "pose": self.scenario.shaper_pose,
+                "amplitudes": list(self.shaper.amplitudes),
+                "times_s": list(self.shaper.times_s),
+                "delay_s": self.shaper.delay_s,
+            }
+        return out
 
 
 def outline(scenario: Scenario, model: str | Path | None = None) -> Outline:
-    """``scenario`` checked against the arm of ``model``, its plant and drive resolved.
+    """``scenario`` checked against the arm of ``model``, its plant, drive and reference resolved.
 
     Raises:
+        ScenarioError: the scenario's shaper cannot be designed (no oscillating mode).
         WorkspaceError: IK cannot follow the path.
         ModelError: the model file is missing or malformed.
     """
+    return _outline(scenario, model)[0]
+
+
+def _outline(scenario: Scenario, model: str | Path | None) -> tuple[Outline, Shaper | None]:
     model_file = resolve(model)
     nominal = load_parameters(model_file)
     scenario.check(nominal)
     arm = nominal.with_payload(scenario.payload_kg) if scenario.payload_kg else nominal
     k, c = effective_drive(scenario, nominal)
-    return Outline(scenario, scenario.motion, model_file, nominal, arm, k, c)
+    if scenario.shaper == SHAPER.default:  # as scenario_shaping, without importing the shapers
+        reference, shaper = scenario.motion, None  # (and scipy.optimize) for an unshaped run
+    else:
+        from agrosim.control.schedule import scenario_shaping
+
+        reference, shaper = scenario_shaping(scenario, nominal)
+    return Outline(scenario, reference, model_file, nominal, arm, k, c), shaper
 
 
 def build_plan(scenario: Scenario, model: str | Path | None = None) -> Plan:
     """Check ``scenario`` against the arm of ``model`` and build its plan.
 
     Raises:
+        ScenarioError: the scenario's shaper cannot be designed (no oscillating mode).
         WorkspaceError: IK cannot follow the path.
         ModelError: the model file is missing or malformed.
         SimulationError: the arm cannot be held at rest (static equilibrium fails).
@@ -136,13 +165,22 @@ def build_plan(scenario: Scenario, model: str | Path | None = None) -> Plan:
             (:mod:`agrosim.scenario.budget`).
     """
     check_memory(command_bytes(scenario), f"the drive command of {scenario.name}")
-    o = outline(scenario, model)
+    o, shaper = _outline(scenario, model)
     command = build_command(scenario, o.nominal, str(o.model_file.resolve()), o.reference)
     rest = command.at_rest()
     k = o.stiffness_nm_per_rad
     q0 = static_equilibrium(o.arm, rest, k) if scenario.initial == "equilibrium" else rest
     return Plan(
-        scenario, o.reference, o.model_file, o.nominal, o.arm, k, o.damping_nms_per_rad, command, q0
+        scenario,
+        o.reference,
+        o.model_file,
+        o.nominal,
+        o.arm,
+        k,
+        o.damping_nms_per_rad,
+        command,
+        q0,
+        shaper,
     )
 
 
