@@ -55,6 +55,19 @@ def median(f, n: int) -> float:  # type: ignore[no-untyped-def]
     return statistics.median(f() for _ in range(n))
 
 
+def readme_table(rows: list[tuple[str, str, float, bool]], bare: float) -> str:
+    """The README's table from (target, required, measured [s], met) rows."""
+    lines = [
+        "| target | required | measured (median) | − bare | met |",
+        "|---|---|---|---|---|",
+    ]
+    for label, required, t, ok in rows:
+        lines.append(
+            f"| {label} | {required} | {t:.3f} s | {t - bare:+.3f} s | {'yes' if ok else 'no'} |"
+        )
+    return "\n".join(lines)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5, help="runs per figure (median)")
@@ -123,10 +136,7 @@ def main() -> None:
         shutil.rmtree(work, ignore_errors=True)
     print(f"bare interpreter (`python -c pass`): {bare:.3f} s (median of {n})")
     print()
-    print("| target | required | measured (median) | − bare | met |")
-    print("|---|---|---|---|---|")
-    for label, required, t, ok in rows:
-        print(f"| {label} | {required} | {t:.3f} s | {t - bare:+.3f} s | {'yes' if ok else 'no'} |")
+    print(readme_table(rows, bare))
 
 
 if __name__ == "__main__":

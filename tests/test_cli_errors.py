@@ -266,3 +266,9 @@ def test_model_given_after_the_command_is_the_same_as_before_it(tmp_path):
     default = run("simulate", "--variant", "I", "--tail", "0.05")
     assert before.returncode == after.returncode == 0, (before.stderr, after.stderr)
     assert before.stdout == after.stdout != default.stdout
+
+
+def test_the_controllers_model_error_applies_to_a_shaper_alone():
+    r = run("simulate", "--variant", "I", "--shaper", "zv", "--controller-stiffness-scale", "0.9",
+            "--tail", "0.05")  # fmt: skip
+    assert r.returncode == 0, r.stderr

@@ -326,7 +326,11 @@ def test_modes_along_a_path_writes_json_and_the_map(tmp_path, arm):
     out = tmp_path / "m"
     r = run("modes", "--path", "--variant", "III", "--samples", "5", "--out", str(out))
     assert r.returncode == 0, r.stderr
-    assert sorted(p.name for p in out.iterdir()) == ["modes.json", "workspace_map.png"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        ".agrosim-run.json",  # the output folder's manifest
+        "modes.json",
+        "workspace_map.png",
+    ]
     data = json.loads((out / "modes.json").read_text())
     assert len(data["path"]["t_s"]) == 5
     end = paper_drive_modes(arm, POSES(arm)["end of III"])

@@ -156,4 +156,4 @@ def test_unwritable_output(tmp_path):
 def test_a_step_too_large_for_the_arm_is_refused_in_one_line_with_the_step_that_would_do():
     r = run("simulate", "--variant", "III", "--stiffness", "1e9", "--timestep", "0.001")
     assert_one_line_error(r, "the step 0.001 s is too large for MuJoCo's RK4")
-    assert "give --timestep 4.8" in r.stderr  # 1 ms / 207: h·|λ| ≤ 0.125 at |λ| = 2.58e4 1/s
+    assert "give --timestep 7.69231e-06" in r.stderr  # 1 ms / 130: h·|λ| ≤ 0.2, |λ| = 2.58e4 1/s

@@ -85,6 +85,7 @@ def test_a_signal_while_writing_removes_what_was_staged(tmp_path, sig):
     wait_for(p, lambda: any(n.startswith(".agrosim-staging-") for n in staged(out)))
     err, _ = interrupt(p, sig)
     assert_stopped(p, sig, err)
+    assert err.strip().endswith("; nothing was written"), err
     assert not out.exists()  # the folder this run created is gone with what it staged
 
 
@@ -100,6 +101,7 @@ def test_a_signal_during_a_rerun_keeps_the_earlier_run(tmp_path):
     wait_for(p, lambda: any(n.startswith(".agrosim-staging-") for n in staged(out)))
     err, _ = interrupt(p, signal.SIGTERM)
     assert_stopped(p, signal.SIGTERM, err)
+    assert err.strip().endswith(f"; {str(out)!r} holds what it held before"), err
     assert {e.name: e.read_bytes() for e in out.iterdir()} == before
 
 

@@ -131,8 +131,8 @@ def test_the_paper_arm_runs_without_a_word_on_stderr():
 def test_the_command_line_says_when_it_refines_the_step():
     r = run("simulate", "--variant", "III", "--stiffness", "1e8", "--tail", "0.05")
     assert r.returncode == 0, r.stderr
-    assert "agrosim: note: mujoco's step refined from 0.25 ms to 0.01515 ms" in r.stderr
-    assert "(RK4, step 0.01515 ms)" in r.stdout
+    assert "agrosim: note: mujoco's step refined from 0.25 ms to 0.02439 ms" in r.stderr
+    assert "(RK4, step 0.02439 ms)" in r.stdout  # 1 ms / 41: h·|λ| ≤ 0.2 at |λ| = 8163 1/s
     assert "above half the 1000 Hz sample rate" in r.stderr  # 1.3 kHz sampled at 1 kHz
 
 

@@ -27,11 +27,17 @@ def peak(f) -> int:  # type: ignore[no-untyped-def]
         tracemalloc.stop()
 
 
+def readme_block(rows: list[tuple[str, float, float]]) -> str:
+    """The README's table from (run, estimate [bytes], peak [bytes]) rows."""
+    lines = ["| run | estimate [MB] | peak [MB] | estimate / peak |", "|---|---|---|---|"]
+    for label, need, got in rows:
+        lines.append(f"| {label} | {need / 1e6:.1f} | {got / 1e6:.1f} | {need / got:.2f} |")
+    return "\n".join(lines)
+
+
 def main() -> None:
     single = build_plan(variant("I", tail_s=20.0))
     batch = [build_plan(variant(v, tail_s=t)) for v, t in (("I", 12.0), ("III", 5.0), ("II", 18.0))]
-    print("| run | estimate [MB] | peak [MB] | estimate / peak |")
-    print("|---|---|---|---|")
     rows = []
     for name in ("mujoco", "analytic-rk4"):
         e = engines.get(name)
@@ -66,8 +72,7 @@ def main() -> None:
             peak(lambda: build_plan(s)),
         )
     )
-    for label, need, got in rows:
-        print(f"| {label} | {need / 1e6:.1f} | {got / 1e6:.1f} | {need / got:.2f} |")
+    print(readme_block(rows))
 
 
 if __name__ == "__main__":

@@ -33,8 +33,10 @@ CASES = [
     {"damping_nms_per_rad": 0.0},
     {"stiffness_nm_per_rad": 1e8, "damper": "relative"},
 ]
-RATES = (0.5, 0.25, 0.125)
+RATES = (0.5, 0.25, 0.2, 0.15, 0.125)
 REFERENCE_RATE = 0.03125
+GAP = 1e-3
+"""The accuracy a criterion promises: pointwise gap below this fraction of max |Δp|."""
 METHODS = {
     "analytic-rk4": ("analytic-rk4", {}),
     "MuJoCo RK4": ("mujoco", {}),
@@ -42,6 +44,21 @@ METHODS = {
 ADAPTIVE = [(2.5e4, 0.5), (1e5, 0.5), (1e6, 0.5), (1e7, 0.5), (1e8, 0.05), (1e9, 0.01)]
 """(k [N·m/rad], tail [s]) of the adaptive measurements."""
 DOP853_STAGES = 12
+
+
+METHOD_LABELS = {"analytic-rk4": "batched RK4 engine", "MuJoCo RK4": "MuJoCo RK4"}
+"""The README's names of the methods."""
+
+
+def readme_block(worst: dict[str, dict[float, float]]) -> str:
+    """The README's table: the worst gap of each method at each h·|λ|."""
+    lines = [
+        "| method | " + " | ".join(f"h·\\|λ\\| ≤ {r:g}" for r in RATES) + " |",
+        "|---" * (len(RATES) + 1) + "|",
+    ]
+    for method, label in METHOD_LABELS.items():
+        lines.append(f"| {label} | " + " | ".join(f"{worst[method][r]:.2e}" for r in RATES) + " |")
+    return "\n".join(lines)
 
 
 def step_for(rate: float, lam: float) -> float:
@@ -74,13 +91,20 @@ def fixed_steps() -> dict[str, dict[float, float]]:
     print("worst gap over the cases:")
     for method, gaps in worst.items():
         print(f"  {method:13s} " + "   ".join(f"h·|λ| ≤ {r:g}: {g:.2e}" for r, g in gaps.items()))
-    print(
-        f"criteria: analytic-rk4 {choices.RK4_MAX_STEP_RATE:g} "
-        f"(worst {worst['analytic-rk4'][choices.RK4_MAX_STEP_RATE]:.1e}), MuJoCo RK4 "
-        f"{choices.MUJOCO_RK4_MAX_STEP_RATE:g} "
-        f"(worst {worst['MuJoCo RK4'][choices.MUJOCO_RK4_MAX_STEP_RATE]:.1e})"
-    )
+    for method, rate in (
+        ("analytic-rk4", choices.RK4_MAX_STEP_RATE),
+        ("MuJoCo RK4", choices.MUJOCO_RK4_MAX_STEP_RATE),
+    ):
+        print(
+            f"criterion of {method}: h·|λ| ≤ {rate:g} (worst {worst[method][rate]:.1e}); the "
+            f"largest measured with a worst gap below {GAP:g}: {largest_meeting(worst[method]):g}"
+        )
     return worst
+
+
+def largest_meeting(gaps: dict[float, float], gap: float | None = None) -> float:
+    """The largest measured h·|λ| whose worst gap is below ``gap`` (default :data:`GAP`)."""
+    return max(r for r, g in gaps.items() if g < (GAP if gap is None else gap))
 
 
 def own_choice() -> None:
@@ -133,6 +157,8 @@ def adaptive_steps() -> float:
 
 
 if __name__ == "__main__":
-    fixed_steps()
+    worst = fixed_steps()
     own_choice()
     adaptive_steps()
+    print("README block:")
+    print(readme_block(worst))

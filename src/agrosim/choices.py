@@ -261,9 +261,9 @@ the path. RK4 is stable up to h·|λ| = 2√2 on the imaginary axis (2.79 on the
 for accuracy its phase error per period of the fastest mode, 2π (h|λ|)⁴/120, must be small:
 at 0.25 the pointwise gap to a step 8× smaller was ≤ 4.0e-4 of max |Δp| for k from 1e6 to 1e10
 N·m/rad and c from 0 to 2e4 N·m·s/rad (at 0.5: 5.4e-3; ``python validation/step_accuracy.py``)."""
-MUJOCO_RK4_MAX_STEP_RATE = 0.125
+MUJOCO_RK4_MAX_STEP_RATE = 0.2
 """Largest h·|λ| for MuJoCo's RK4: its control is held over each step, which makes it
-second-order in h·|λ|; at 0.125 the gap was ≤ 1.2e-4 of max |Δp| over the same cases (at 0.25 up
+second-order in h·|λ|; at 0.2 the gap was ≤ 5.4e-4 of max |Δp| over the same cases (at 0.25 up
 to 1.6e-3)."""
 MUJOCO_FIRST_ORDER_MAX_STEP_RATE = 1.0
 """Largest h·|λ| for MuJoCo's first-order integrators (Euler, implicit, implicitfast): half the

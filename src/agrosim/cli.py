@@ -17,6 +17,7 @@ import signal
 import sys
 import threading
 from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
 from agrosim import __version__, choices
@@ -351,22 +352,30 @@ def scenario_from_args(a: argparse.Namespace) -> Scenario:
         )
     else:
         s = Scenario(**changes)
-    _check_applies(a, s.compensation)
+    _check_applies(a, [s.compensation], [s.shaper])
     return s
 
 
-def _check_applies(a: argparse.Namespace, *compensations: str) -> None:
-    """Refuse the controller's flags when no compensation would read them."""
-    if getattr(a, "feedback_gain", None) is not None and "feedback" not in compensations:
+def _check_applies(
+    a: argparse.Namespace, compensations: Sequence[str], shapers: Sequence[str]
+) -> None:
+    """Refuse the controller's flags when nothing in the run would read them."""
+    comps, kinds = set(), set(shapers)
+    for value in compensations:
+        comp, kind = split_compensation(value)
+        comps.add(comp)
+        kinds |= {kind} if kind else set()
+    if getattr(a, "feedback_gain", None) is not None and "feedback" not in comps:
         raise ScenarioError(
             f"--feedback-gain applies to --compensation feedback; this run's compensation is "
-            f"{', '.join(compensations)}"
+            f"{', '.join(sorted(comps))}"
         )
     for flag in ("controller_mass_scale", "controller_stiffness_scale"):
-        if getattr(a, flag, None) is not None and set(compensations) == {"none"}:
+        if getattr(a, flag, None) is not None and comps == {"none"} and kinds <= {SHAPER.default}:
             raise ScenarioError(
-                f"--{flag.replace('_', '-')} is the error of a compensation's model; it has no "
-                f"effect with --compensation none (use {', '.join(COMPENSATION.values[1:])})"
+                f"--{flag.replace('_', '-')} is the error of the controller's model, which a "
+                "compensation or a shaper uses; it has no effect with --compensation none and no "
+                f"--shaper (use {', '.join(COMPENSATION.values[1:])}, or a shaper)"
             )
 
 
@@ -546,7 +555,7 @@ def grid_from_args(a: argparse.Namespace) -> Any:
 
     if a.grid:
         grid = load_grid(a.grid)
-        _check_applies(a, *grid.compensation)
+        _check_applies(a, grid.compensation, grid.shaper)
         return grid
     if not a.vmax:
         raise AgrosimError("give --vmax V [V ...] (and --amax or --amax-ratio), or --grid")
@@ -575,7 +584,7 @@ def grid_from_args(a: argparse.Namespace) -> Any:
             a.controller_stiffness_scale if a.controller_stiffness_scale is not None else 1.0
         ),
     )
-    _check_applies(a, *grid.compensation)
+    _check_applies(a, grid.compensation, grid.shaper)
     return grid
 
 
@@ -1050,6 +1059,8 @@ def _main(argv: Sequence[str] | None) -> int:
         from agrosim.scenario import budget
 
         resolve(a.model)  # a missing model fails now, before any work
+        out = getattr(a, "out", None)
+        a.out_existed = bool(out and out.strip() and Path(out).exists())
         budget.current()  # a bad $AGROSIM_MAX_MEMORY or $AGROSIM_MAX_STEPS too
         with budget.limits(a.max_memory, a.max_steps):
             return int(a.func(a))
@@ -1063,7 +1074,10 @@ def _main(argv: Sequence[str] | None) -> int:
     except (Interrupted, KeyboardInterrupt) as exc:
         signum = exc.signum if isinstance(exc, Interrupted) else signal.SIGINT
         out = getattr(a, "out", None)
-        kept = f"; {out!r} holds what it held before" if out else ""
+        kept = ""
+        if out:
+            existed = getattr(a, "out_existed", True)
+            kept = f"; {out!r} holds what it held before" if existed else "; nothing was written"
         print(f"agrosim: interrupted by {signal.Signals(signum).name}{kept}", file=sys.stderr)
         return _exit_now(128 + signum)
     except BrokenPipeError:  # the reader went away (``agrosim ... | head``): nothing to say

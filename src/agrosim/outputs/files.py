@@ -217,17 +217,20 @@ class OutputFolder:
     @contextlib.contextmanager
     def staged(self) -> Iterator[Path]:
         """A fresh hidden folder inside this one; its files replace the folder's run on success."""
-        tmp = Path(tempfile.mkdtemp(prefix=f"{STAGING}{os.getpid()}-", dir=self.path))
-        _staged.add(tmp)
+        tmp: Path | None = None
         try:
+            with signals_held_off():  # no signal between creating it and knowing it
+                tmp = Path(tempfile.mkdtemp(prefix=f"{STAGING}{os.getpid()}-", dir=self.path))
+                _staged.add(tmp)
             try:
                 yield tmp
             except OSError as exc:  # a write failed (disk full, quota, file too large)
                 raise _write_error(self.path, exc) from None
             self._commit(tmp)
         finally:
-            shutil.rmtree(tmp, ignore_errors=True)
-            _staged.discard(tmp)
+            if tmp is not None:
+                shutil.rmtree(tmp, ignore_errors=True)
+                _staged.discard(tmp)
 
     def _commit(self, tmp: Path) -> None:
         new = sorted(tmp.iterdir())
@@ -291,10 +294,11 @@ def output_folder(
     """
     path = check_output_dir(out, force)
     folder = OutputFolder(path, command)
-    folder._acquire()
     key = path.resolve()
-    _open[key] = folder
     try:
+        with signals_held_off():  # created and locked, or neither, whatever arrives meanwhile
+            folder._acquire()
+            _open[key] = folder
         yield folder
     finally:
         _open.pop(key, None)

@@ -12,18 +12,20 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.figure import Figure
 
 from agrosim.choices import AMAX_PER_VMAX_PER_S, TOLERANCES_M
 from agrosim.engines.base import SimulationResult
-from agrosim.studies.modal_map import WorkspaceMap
-from agrosim.studies.robustness import Frontier
-from agrosim.studies.shaping import FEEDFORWARD, ShapingStudy
-from agrosim.studies.sweep import SweepGrid
-from agrosim.studies.valley import Valley
+
+if TYPE_CHECKING:  # the studies (and scipy) are not needed to draw a run's errors
+    from agrosim.studies.modal_map import WorkspaceMap
+    from agrosim.studies.robustness import Frontier
+    from agrosim.studies.shaping import ShapingStudy
+    from agrosim.studies.sweep import SweepGrid
+    from agrosim.studies.valley import Valley
 
 AXES = ("x", "y", "z")
 STYLES = {"mujoco": "-", "analytic": "--"}
@@ -236,6 +238,8 @@ def plot_shaping_robustness(study: ShapingStudy, path: Path) -> None:
     Left: the lowest mode's V, theory (lines, Singer & Seering) and measured (markers); right:
     the whole ring after braking, max ‖Δp − c0‖ over the tail, against the unshaped run's.
     """
+    from agrosim.studies.shaping import FEEDFORWARD
+
     fig = Figure(figsize=(11.5, 4.6), layout="constrained")
     axes = fig.subplots(1, 2)
     d = 100 * np.asarray(study.errors)
