@@ -44,7 +44,6 @@ if TYPE_CHECKING:
     from agrosim.scenario import Scenario
 
 EXIT_USAGE = 2
-EXIT_INTERRUPTED = 130
 EXIT_INTERNAL = 70
 """A bug in agrosim (``EX_SOFTWARE``): one line, and the traceback with $AGROSIM_TRACEBACK=1."""
 EXIT_BROKEN_PIPE = 128 + 13
