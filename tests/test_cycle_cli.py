@@ -67,7 +67,8 @@ def test_readme_example_is_what_the_example_prints(example):
 
 def test_example_writes_its_files_and_every_dwell_holds_on_both_engines(example):
     out, _, s = example
-    assert sorted(p.name for p in out.iterdir()) == sorted(CYCLE_FILES)
+    manifest = ".agrosim-run.json"  # the output folder's manifest
+    assert sorted(p.name for p in out.iterdir()) == sorted([manifest, *CYCLE_FILES])
     tol = s["task"]["tolerance_m"]
     for f in s["fruits"]:
         for key in ("move_time_s", "settle_time_s", "max_error_dwell_m"):

@@ -8,9 +8,10 @@ Both accept scenarios too, planned on the shipped model.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import threading
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, Protocol, runtime_checkable
+from typing import Any, ClassVar, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -19,6 +20,7 @@ from agrosim.plan import Plan
 from agrosim.scenario import Scenario
 
 Array = NDArray[np.float64]
+T = TypeVar("T")
 Case = Scenario | Plan
 """What an engine takes: a scenario (planned on the shipped model) or a plan."""
 
@@ -112,6 +114,21 @@ class BatchResult:
             np.array([r.max_norm_error_m(r.duration_s) for r in results]),
         )
 
+    @classmethod
+    def merge(cls, parts: Sequence[tuple[Sequence[int], BatchResult]], n: int) -> BatchResult:
+        """One result of ``n`` cases from parts, each with the case indices it holds."""
+        if len(parts) == 1 and list(parts[0][0]) == list(range(n)):
+            return parts[0][1]
+        out = cls(np.empty(n), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty(n))
+        for idx, r in parts:
+            rows = np.asarray(idx, dtype=int)
+            out.duration_s[rows] = r.duration_s
+            out.max_abs_error_motion_m[rows] = r.max_abs_error_motion_m
+            out.max_abs_error_all_m[rows] = r.max_abs_error_all_m
+            out.final_error_m[rows] = r.final_error_m
+            out.max_norm_error_motion_m[rows] = r.max_norm_error_motion_m
+        return out
+
 
 @runtime_checkable
 class Engine(Protocol):
@@ -146,3 +163,62 @@ class EngineBase:
 
     def close(self) -> None:
         """Release what the engine holds (thread pools); it stays usable."""
+
+    def check(self, case: Case) -> Any:
+        """Refuse, before anything is allocated, a run of ``case`` this engine cannot vouch for.
+
+        Engines check their step against the plan's fastest mode and the run's memory and steps
+        against the limits (:mod:`agrosim.scenario.budget`); ``simulate`` does the same. Returns
+        the step taken, for fixed-step engines, else ``None``.
+
+        Raises:
+            LimitError: the step, the memory or the steps are beyond what is allowed.
+        """
+        return None
+
+
+_done: threading.Event | None = None
+"""Set when the last :func:`run_interruptible` worker has finished (it may outlive an
+interrupt). An event rather than ``Thread.join``/``is_alive``: a ``join`` interrupted by a signal
+handler's exception can mark a running thread as stopped (CPython's bpo-45274 guard)."""
+WAIT_S = 0.05
+"""How often a waiting thread wakes to let signal handlers run [s]."""
+
+
+def run_interruptible(fn: Callable[[], T]) -> T:
+    """Run ``fn``, a long call into compiled code, in a worker thread and wait for its result.
+
+    Python runs signal handlers only in the main thread and only between bytecodes, so a long
+    ``mujoco.rollout`` or numba kernel called directly would hold off Ctrl-C (and the command
+    line's SIGTERM handler) until it returns. Both release the GIL, so here the caller waits in
+    short waits during which handlers run: an interrupt propagates at once, the worker (which
+    only fills arrays its caller allocated) finishes on its own, and the command line exits the
+    process. A call that starts while an interrupted worker still runs waits for it first: the
+    kernels must not run twice at once.
+    """
+    global _done
+    while _done is not None and not _done.wait(WAIT_S):
+        pass
+    box: dict[str, Any] = {}
+    done = threading.Event()
+
+    def target() -> None:
+        try:
+            box["value"] = fn()
+        except BaseException as exc:  # handed to the waiting thread
+            box["error"] = exc
+        finally:
+            done.set()
+
+    _done = done
+    threading.Thread(target=target, name="agrosim-engine", daemon=True).start()
+    while not done.wait(WAIT_S):
+        pass
+    if "error" in box:
+        raise box["error"]
+    return box["value"]
+
+
+def worker_running() -> bool:
+    """Whether an engine's worker thread is still running (after an interrupt)."""
+    return _done is not None and not _done.is_set()

@@ -96,6 +96,16 @@ def write_cycle(
     """
     summary = cycle_summary(study)
     names = list(CYCLE_FILES)
+    if render is not None:  # refused before anything is written
+        from agrosim.choices import SAMPLE_PERIOD_S
+        from agrosim.outputs.render import frame_count, memory_bytes
+        from agrosim.scenario.budget import check_memory
+
+        end_s = study.agrosim.built.end_time_s
+        check_memory(
+            memory_bytes(render, end_s, SAMPLE_PERIOD_S),
+            f"a render of {frame_count(render, end_s)} frames at {render.width}×{render.height}",
+        )
     with staged_output(out) as tmp:
         write_json(tmp / CYCLE_FILES[0], summary)
         write_cycle_timeseries(tmp / CYCLE_FILES[1], study.agrosim)

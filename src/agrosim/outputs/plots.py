@@ -2,31 +2,51 @@
 
 The error against time (like the paper's Figs 2–4), the speed–accuracy frontier, a sweep's
 error against speed and its heat map, the workspace map of the lowest mode, and the input
-shapers' robustness.
+shapers' robustness. Figures are built with matplotlib's object API (``Figure``), without
+pyplot's global state and import cost; a time series longer than the figure is wide is drawn as
+its envelope (each pixel column's minimum and maximum), which looks the same and keeps drawing
+time and memory independent of the run's length.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import matplotlib
-
-matplotlib.use("Agg")  # files only; no display needed
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure
 
 from agrosim.choices import AMAX_PER_VMAX_PER_S, TOLERANCES_M
 from agrosim.engines.base import SimulationResult
-from agrosim.studies.modal_map import WorkspaceMap
-from agrosim.studies.robustness import Frontier
-from agrosim.studies.shaping import FEEDFORWARD, ShapingStudy
-from agrosim.studies.sweep import SweepGrid
-from agrosim.studies.valley import Valley
+
+if TYPE_CHECKING:  # the studies (and scipy) are not needed to draw a run's errors
+    from agrosim.studies.modal_map import WorkspaceMap
+    from agrosim.studies.robustness import Frontier
+    from agrosim.studies.shaping import ShapingStudy
+    from agrosim.studies.sweep import SweepGrid
+    from agrosim.studies.valley import Valley
 
 AXES = ("x", "y", "z")
 STYLES = {"mujoco": "-", "analytic": "--"}
+ENVELOPE_BINS = 1200
+"""Time bins of a drawn time series: more samples than this are drawn as per-bin min and max."""
+
+
+def envelope(t: np.ndarray, y: np.ndarray, bins: int = ENVELOPE_BINS) -> tuple[np.ndarray, ...]:
+    """(t, y) as drawn: unchanged up to ``2 bins`` samples, else each bin's min and max.
+
+    In time order, so that no peak is lost.
+    """
+    n = t.size
+    if n <= 2 * bins:
+        return t, y
+    edges = np.linspace(0, n, bins + 1).astype(int)
+    lo = np.minimum.reduceat(y, edges[:-1])
+    hi = np.maximum.reduceat(y, edges[:-1])
+    ts = np.repeat(t[edges[:-1]], 2)
+    ys = np.column_stack([lo, hi]).ravel()
+    return ts, ys
 
 
 def plot_errors(results: SimulationResult | Sequence[SimulationResult], path: Path) -> None:
@@ -35,11 +55,16 @@ def plot_errors(results: SimulationResult | Sequence[SimulationResult], path: Pa
     The end of the motion (T) is marked; after it the arm settles at the end point.
     """
     runs = [results] if isinstance(results, SimulationResult) else list(results)
-    fig, axes = plt.subplots(3, 1, figsize=(7.5, 6.5), sharex=True, layout="constrained")
+    fig = Figure(figsize=(7.5, 6.5))
+    # Fixed margins: a constrained layout would draw the figure twice (this is on every run).
+    fig.subplots_adjust(left=0.1, right=0.98, top=0.94, bottom=0.08, hspace=0.15)
+    axes = fig.subplots(3, 1, sharex=True)
     for r in runs:
         label = f"{r.engine} ({r.scenario.name}, {r.scenario.damper})"
+        error = r.error
         for i, ax in enumerate(axes):
-            ax.plot(r.t, 1e3 * r.error[:, i], STYLES.get(r.engine, "-"), lw=1.2, label=label)
+            t, y = envelope(r.t, 1e3 * error[:, i])
+            ax.plot(t, y, STYLES.get(r.engine, "-"), lw=1.2, label=label)
     T = runs[0].duration_s
     for i, ax in enumerate(axes):
         ax.axvline(T, color="0.5", lw=0.8, ls=":")
@@ -54,12 +79,12 @@ def plot_errors(results: SimulationResult | Sequence[SimulationResult], path: Pa
         fontsize=10,
     )
     fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 def plot_frontier(f: Frontier, path: Any) -> None:
     """Max ‖Δp‖ against v_max per compensation, log–log, with the tolerances."""
-    fig, ax = plt.subplots(figsize=(7.5, 4.8), layout="constrained")
+    fig = Figure(figsize=(7.5, 4.8), layout="constrained")
+    ax = fig.subplots()
     for r, e in f.error_m.items():
         ax.loglog(f.vmax_mps, 1e3 * np.maximum(e, 1e-9), "o-", ms=3, label=r)
     for tol in TOLERANCES_M:
@@ -80,14 +105,14 @@ def plot_frontier(f: Frontier, path: Any) -> None:
     ax.grid(alpha=0.3, which="both")
     ax.legend(title="compensation", fontsize=8)
     fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 def plot_valley(valley: Valley, path: Any) -> None:
     """The fit's misfit over k and c/k (interpolated), its misfit levels, grid and fit."""
     from agrosim.choices import FIT_MISFIT_LEVELS
 
-    fig, ax = plt.subplots(figsize=(7.5, 4.8), layout="constrained")
+    fig = Figure(figsize=(7.5, 4.8), layout="constrained")
+    ax = fig.subplots()
     every = 2  # every other point of the fine grid is enough for the eye
     k = 1e-3 * valley.fine_stiffness_nm_per_rad[::every]
     lag = 1e3 * valley.fine_lag_s[::every]
@@ -105,7 +130,6 @@ def plot_valley(valley: Valley, path: Any) -> None:
     ax.set_ylabel("damper lag c/k [ms]")
     ax.legend(fontsize=8, loc="upper left")
     fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 def plot_sweep(
@@ -117,7 +141,8 @@ def plot_sweep(
     groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
     for r in rows:
         groups.setdefault(tuple(_value(r, n) for n in others), []).append(r)
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.8), layout="constrained", sharex=True)
+    fig = Figure(figsize=(12, 3.8), layout="constrained")
+    axes = fig.subplots(1, 3, sharex=True)
     for key, rs in list(groups.items())[:12]:
         rs = sorted(rs, key=lambda r: r["vmax_mps"])
         label = ", ".join(f"{n}={v}" for n, v in zip(others, key, strict=True)) or None
@@ -135,7 +160,6 @@ def plot_sweep(
     if others:
         axes[0].legend(fontsize=7)
     fig.savefig(out / "errors_vs_speed.png", dpi=110)
-    plt.close(fig)
     written.append("errors_vs_speed.png")
     pair = heatmap or (tuple(grid.swept[:2]) if len(grid.swept) >= 2 else None)
     if pair is not None:
@@ -147,7 +171,8 @@ def plot_sweep(
             i, j = ys.index(_value(r, b)), xs.index(_value(r, a))
             worst = 1e3 * max(r[f"max_abs_error_{x}_m"] for x in "xyz")
             z[i, j] = worst if np.isnan(z[i, j]) else max(z[i, j], worst)
-        fig, ax = plt.subplots(figsize=(6.5, 5), layout="constrained")
+        fig = Figure(figsize=(6.5, 5), layout="constrained")
+        ax = fig.subplots()
         im = ax.imshow(z, origin="lower", aspect="auto", cmap="viridis")
         for (i, j), val in np.ndenumerate(z):
             ax.text(j, i, f"{val:.1f}", ha="center", va="center", color="w", fontsize=8)
@@ -157,7 +182,6 @@ def plot_sweep(
         ax.set_ylabel(b)
         fig.colorbar(im, label="max over axes of max |Δp| over the motion [mm]")
         fig.savefig(out / "heatmap.png", dpi=110)
-        plt.close(fig)
         written.append("heatmap.png")
     return written
 
@@ -185,7 +209,8 @@ def plot_workspace_map(
         trace_rz: Optional (n, 2) trace of a path as (reach r [m], height z [m]), drawn in red.
         title: Figure title; default names the slice.
     """
-    fig, ax = plt.subplots(figsize=(6.4, 6.8), layout="constrained")
+    fig = Figure(figsize=(6.4, 6.8), layout="constrained")
+    ax = fig.subplots()
     low = wmap.lowest_f_n_hz
     mesh = ax.pcolormesh(wmap.r_m, wmap.z_m, low, shading="nearest", cmap="viridis")
     fig.colorbar(mesh, ax=ax, label="lowest natural frequency f_n [Hz]")
@@ -205,7 +230,6 @@ def plot_workspace_map(
         fontsize=9,
     )
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def plot_shaping_robustness(study: ShapingStudy, path: Path) -> None:
@@ -214,7 +238,10 @@ def plot_shaping_robustness(study: ShapingStudy, path: Path) -> None:
     Left: the lowest mode's V, theory (lines, Singer & Seering) and measured (markers); right:
     the whole ring after braking, max ‖Δp − c0‖ over the tail, against the unshaped run's.
     """
-    fig, axes = plt.subplots(1, 2, figsize=(11.5, 4.6), layout="constrained")
+    from agrosim.studies.shaping import FEEDFORWARD
+
+    fig = Figure(figsize=(11.5, 4.6), layout="constrained")
+    axes = fig.subplots(1, 2)
     d = 100 * np.asarray(study.errors)
     for i, (name, runs) in enumerate(study.robustness.items()):
         color = "k" if name == FEEDFORWARD else f"C{i}"
@@ -247,4 +274,3 @@ def plot_shaping_robustness(study: ShapingStudy, path: Path) -> None:
         f"Variant {study.variant}: shapers and the feedforward with a wrong model", fontsize=10
     )
     fig.savefig(path, dpi=110)
-    plt.close(fig)
