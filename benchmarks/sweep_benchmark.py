@@ -60,6 +60,43 @@ def timed(f, repeat=3):
     return best, out
 
 
+README_ROWS = (
+    ("sweep2", "MuJoCo sweep path", "{:.2e} trajectory-steps/s", "—"),
+    ("ceiling", "… against the raw `rollout` ceiling (precomputed controls)", "{:.2f}", "≥ 0.80"),
+    ("threads", "… 2 threads against 1 thread", "{:.2f}×", "≥ 1.7×"),
+    ("python", "… against a Python `mj_step` loop", "{:.1f}×", "—"),
+    ("batched", "batched analytic engine (numba RK4, same step)", "{:.2e} trajectory-steps/s", "—"),
+    ("batched_vs_mujoco", "… against the 2-thread MuJoCo sweep path", "{:.1f}×", "≥ 4×"),
+    ("batched_vs_ivp", "… against one scipy `solve_ivp` per case", "{:.0f}×", "—"),
+    (
+        "two_inertia",
+        "… with two-inertia drives (switch-aware RK4, same grid and step), against the paper "
+        "drive's",
+        "{:.2f}",
+        "≥ 0.50",
+    ),
+    ("build_share", "trajectory building, cold, share of a sweep", "{:.1f} %", "< 10 %"),
+    (
+        "memory",
+        "{memory_cases} cases of variant III in chunks of 32: peak RSS, growth after chunk 4",
+        "{:.0f} MB, {:+.0f} MB",
+        "no growth",
+    ),
+)
+"""The README's table: (figure, label, format of the measured value, target)."""
+
+
+def readme_table(figures: dict[str, float | tuple[float, ...]], memory_cases: int) -> str:
+    """The README's benchmark table from the figures this script measured."""
+    lines = ["| figure | measured | target |", "|---|---|---|"]
+    for key, label, fmt, target in README_ROWS:
+        value = figures[key]
+        measured = fmt.format(*value) if isinstance(value, tuple) else fmt.format(value)
+        name = label.format(memory_cases=f"{memory_cases:,}".replace(",", " "))
+        lines.append(f"| {name} | {measured.replace('e+0', 'e')} | {target} |")
+    return "\n".join(lines)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--cases", type=int, default=256)
@@ -169,11 +206,11 @@ def main() -> None:
     for _ in range(5):  # alternating, best of each: the machine is shared
         t_paper = min(t_paper, timed(lambda: rk4_dt.simulate_batch(sc), 1)[0])
         t_two = min(t_two, timed(lambda: rk4_dt.simulate_batch(sc2), 1)[0])
-    sps_two, sps_an = nsteps / t_two, nsteps / t_paper
+    sps_two, sps_paper = nsteps / t_two, nsteps / t_paper  # measured alternately, same run
     print("\n(b2) batched engine, two-inertia drives (switch-aware RK4, same grid and step)")
     print(
         f"  two-inertia drives      {sps_two:12.3e}   trajectory-steps/s: "
-        f"{sps_two / sps_an:.2f} of the paper drive's (target ≥ 0.50)"
+        f"{sps_two / sps_paper:.2f} of the paper drive's (target ≥ 0.50)"
     )
 
     # (c) Trajectory building as a share of the sweep.
@@ -207,6 +244,20 @@ def main() -> None:
         f"chunk 4 {first:.0f} MB, after the last {rss[-1]:.0f} MB (growth "
         f"{rss[-1] - first:+.0f} MB)"
     )
+    figures: dict[str, float | tuple[float, ...]] = {
+        "sweep2": sps["sweep2"],
+        "ceiling": r_ceiling,
+        "threads": r_threads,
+        "python": sps["sweep2"] / sps["python"],
+        "batched": sps_an,
+        "batched_vs_mujoco": sps_an / sps["sweep2"],
+        "batched_vs_ivp": sps_an / sps_ivp,
+        "two_inertia": sps_two / sps_paper,
+        "build_share": 100 * t_build / t_sweep_cold,
+        "memory": (max(rss), rss[-1] - first),
+    }
+    print("\nREADME table:\n")
+    print(readme_table(figures, len(big)))
 
 
 if __name__ == "__main__":

@@ -286,14 +286,14 @@ def test_the_gap_to_the_paper_model_shrinks_like_one_over_kp(reading):
 def test_the_limit_studys_stiff_runs_agree_with_an_implicit_adaptive_solver():
     """At s = 30 (K_p = 2.9e6 N·m/rad, B = 0.2 kg·m²) DOP853 is step-bound; LSODA is not."""
     from agrosim.physics.two_inertia import paper_limit_drive
-    from agrosim.studies.drives import LIMIT_TAIL_S, _step, limit_study
+    from agrosim.studies.drives import LIMIT_TAIL_S, limit_study
 
     (row,) = limit_study(readings=("absolute",), scales=(30.0,))
     arm = build_plan(variant("I")).nominal
     drive = paper_limit_drive(arm, "absolute", 30.0, float(PRESET.B[0]), float(PRESET.kp[0]))
     case = variant("III", drive=drive, tail_s=LIMIT_TAIL_S)
     lsoda = engines.get("analytic", method="LSODA").simulate(case)
-    rk4 = engines.get("analytic-rk4", timestep_s=_step(drive)).simulate(case)
+    rk4 = engines.get("analytic-rk4").simulate(case)  # its step refined for the stiff loop
     assert np.abs(lsoda.error - rk4.error).max() < 1e-9
     paper = engines.get("analytic").simulate(variant("III", tail_s=LIMIT_TAIL_S))
     assert abs(np.abs(lsoda.error - paper.error).max() - row["gap_m"]) < 1e-9

@@ -75,6 +75,13 @@ DriveModel = Literal["paper", "two-inertia"]
 """``paper``: the paper's Kelvin–Voigt drive, an ideal motor putting the commanded angle at the
 spring's end; ``two-inertia``: the elastic joint with rotor inertia, a motor-side position loop
 and a torque limit (:mod:`agrosim.physics.two_inertia`)."""
+ShaperName = Literal["none", "zv", "zvd", "ei", "zv2", "zvd2"]
+"""Input shaper of the path's time law (:mod:`agrosim.control.shaping`): none; zero vibration
+(ZV), zero vibration and derivative (ZVD) or extra-insensitive (EI) on the arm's lowest mode;
+``zv2``, ``zvd2``: ZV or ZVD on each of the two lowest modes, convolved."""
+ShaperPose = Literal["end", "mid-braking", "start"]
+"""The pose whose linearised modes a shaper is designed for: the segment's end pose (where the
+arm rings after braking), the middle of braking, or the start pose."""
 
 DEFAULT_DAMPER: DamperReading = "absolute"
 DEFAULT_BRANCH: Branch = "up"
@@ -86,6 +93,10 @@ DEFAULT_INTEGRATOR: Integrator = "RK4"
 DEFAULT_ENGINE: EngineName = "mujoco"
 DEFAULT_CONTROL_TIMING: ControlTiming = "auto"
 DEFAULT_DRIVE: DriveModel = "paper"
+DEFAULT_SHAPER: ShaperName = "none"
+DEFAULT_SHAPER_POSE: ShaperPose = "end"
+DEFAULT_SHAPED_KIND: ShaperName = "zvd"
+"""The shaper that ``--compensation shaped`` (no kind given) means."""
 
 DAMPER = Choice(
     "damper",
@@ -149,10 +160,108 @@ DRIVE = Choice(
     "drive model: the paper's ideal drive, or a two-inertia drive from a file (--drive FILE.toml)",
 )
 
+GlBackend = Literal["egl", "osmesa", "glfw"]
+"""MuJoCo's offscreen OpenGL backend (``MUJOCO_GL``) for renders: EGL and OSMesa work without a
+display (EGL through Mesa without a GPU); GLFW needs one."""
+DEFAULT_GL_BACKENDS: tuple[GlBackend, ...] = ("egl", "osmesa")
+"""Backends tried in order when ``MUJOCO_GL`` is not set (the ones that need no display)."""
+GL_BACKEND = Choice(
+    "MUJOCO_GL",
+    get_args(GlBackend),
+    DEFAULT_GL_BACKENDS[0],
+    "MuJoCo's OpenGL backend for renders",
+)
+SchedulerScheme = Literal["tcp", "tls", "ws", "wss", "ucx"]
+"""Address schemes of a Dask scheduler another process can reach (Dask's own, less ``inproc``)."""
+SCHEDULER_SCHEME = Choice(
+    "scheduler scheme",
+    get_args(SchedulerScheme),
+    "tcp",
+    "address scheme of the Dask scheduler (an address without one is tcp)",
+)
+SHAPER = Choice(
+    "shaper",
+    get_args(ShaperName),
+    DEFAULT_SHAPER,
+    "input shaper of the path's time law, designed on the arm's lowest mode(s)",
+)
+SHAPER_POSE = Choice(
+    "shaper_pose",
+    get_args(ShaperPose),
+    DEFAULT_SHAPER_POSE,
+    "pose whose linearised modes the shaper is designed for",
+)
+
 MODELLING_CHOICES: tuple[Choice, ...] = (DAMPER, PAPER_PROFILE, BRANCH, INITIAL, EQUATIONS)
 """The choices the paper leaves open, crossed in the reproduction study's factorial."""
-SCENARIO_CHOICES: tuple[Choice, ...] = (DAMPER, PROFILE, BRANCH, INITIAL, COMPENSATION)
+SCENARIO_CHOICES: tuple[Choice, ...] = (
+    DAMPER,
+    PROFILE,
+    BRANCH,
+    INITIAL,
+    COMPENSATION,
+    SHAPER,
+    SHAPER_POSE,
+)
 """The choices that are fields of a scenario (``equations`` belongs to the analytic engines)."""
+
+SHAPED = "shaped"
+"""The command line's shorthand for input shaping: ``--compensation shaped[:KIND]`` means
+``--compensation none --shaper KIND``; ``COMPENSATION+shaped[:KIND]`` shapes on top of another
+compensation (e.g. ``feedforward+shaped:zvd``)."""
+
+
+def split_compensation(value: str) -> tuple[str, str | None]:
+    """A compensation value, or its shorthand, as (compensation, shaper or ``None``).
+
+    ``shaped`` → (``none``, :data:`DEFAULT_SHAPED_KIND`); ``shaped:KIND`` → (``none``, KIND);
+    ``COMP+shaped[:KIND]`` → (COMP, KIND); any other value → (value, ``None``): it names no
+    shaper. Both parts are checked against :data:`COMPENSATION` and :data:`SHAPER`.
+
+    Raises:
+        ScenarioError: an unknown compensation or shaper kind (one line, naming the allowed ones).
+    """
+    if not isinstance(value, str):
+        raise ScenarioError(f"compensation = {value!r} must be a string")
+    base, plus, shaped = value.partition("+")
+    if not plus and base.split(":")[0] == SHAPED:
+        base, shaped = COMPENSATION.default, value
+    if not shaped:
+        if base not in COMPENSATION.values:
+            raise ScenarioError(
+                f"compensation = {value!r} is unknown; use one of {', '.join(compensation_specs())}"
+            )
+        return base, None
+    head, _, kind = shaped.partition(":")
+    kinds = shaper_kinds()
+    if head != SHAPED or base not in COMPENSATION.values or (kind and kind not in kinds):
+        raise ScenarioError(
+            f"compensation = {value!r} is unknown; use one of {', '.join(compensation_specs())}"
+        )
+    return base, kind or DEFAULT_SHAPED_KIND
+
+
+def shaper_kinds() -> tuple[str, ...]:
+    """The shapers proper: every value of :data:`SHAPER` but its default (no shaping)."""
+    return tuple(v for v in SHAPER.values if v != SHAPER.default)
+
+
+def compensation_specs() -> tuple[str, ...]:
+    """Every value ``--compensation`` accepts, shorthand for shaping included (for messages)."""
+    kinds = "|".join(shaper_kinds())
+    return (*COMPENSATION.values, f"{SHAPED}[:{kinds}]", f"COMPENSATION+{SHAPED}[:KIND]")
+
+
+def compensation_label(compensation: str, shaper: str) -> str:
+    """The one-word name of a compensation and a shaper: ``feedforward+shaped:zvd`` and the like.
+
+    The inverse of :func:`split_compensation` (``shaped:KIND`` when there is only a shaper).
+    """
+    if shaper == SHAPER.default:
+        return compensation
+    shaped = f"{SHAPED}:{shaper}"
+    return shaped if compensation == COMPENSATION.default else f"{compensation}+{shaped}"
+
 
 # --- Run settings --------------------------------------------------------------------------------
 
@@ -174,6 +283,47 @@ AMAX_PER_VMAX_PER_S = 5.0
 """a_max / v_max of all three Table 1 variants [1/s] (1.855/0.371 = 9.276/1.855 = 5.0)."""
 JOINT_SPEED_LIMIT_RAD_S = 2 * math.pi
 """The paper's range of relative joint speeds, 0 … 2π rad/s."""
+
+# --- What a step may be: the engines' step criteria (validation/step_accuracy.py) ---------------
+
+PATH_MODE_SAMPLES = 17
+"""Poses along the commanded line at which the arm is linearised (both ends included)."""
+RK4_MAX_STEP_RATE = 0.25
+"""Largest h·|λ| the batched RK4 engine accepts, |λ| the fastest linearised eigenvalue along
+the path. RK4 is stable up to h·|λ| = 2√2 on the imaginary axis (2.79 on the negative real one);
+for accuracy its phase error per period of the fastest mode, 2π (h|λ|)⁴/120, must be small:
+at 0.25 the pointwise gap to a step 8× smaller was ≤ 4.0e-4 of max |Δp| for k from 1e6 to 1e10
+N·m/rad and c from 0 to 2e4 N·m·s/rad, and for two-inertia drives whose motor loops are the
+fastest modes (at 0.5: 5.3e-3; ``python validation/step_accuracy.py``)."""
+MUJOCO_RK4_MAX_STEP_RATE = 0.2
+"""Largest h·|λ| for MuJoCo's RK4: its control is held over each step, which makes it
+second-order in h·|λ|; at 0.2 the gap was ≤ 5.4e-4 of max |Δp| over the same cases (at 0.25 up
+to 1.6e-3)."""
+MUJOCO_FIRST_ORDER_MAX_STEP_RATE = 1.0
+"""Largest h·|λ| for MuJoCo's first-order integrators (Euler, implicit, implicitfast): half the
+stability limit h·ω = 2 of semi-implicit Euler on an undamped spring. Their error is O(h)
+whatever the mode (the README's engine-agreement table), so only stability is checked."""
+ADAPTIVE_RADIANS_PER_STEP = 1.1
+"""How far, in radians of the fastest mode, DOP853 at the default tolerances advances per step at
+most: measured 0.34 (k = 2.5e4 N·m/rad) to 1.08 (k = 1e9) on variant III, so a run of length T
+needs at least |λ| T / 1.1 steps (the prediction the adaptive engine is refused on)."""
+DEFLECTION_WARNING_FRACTION = 0.05
+"""Static deflection of P, as a fraction of the reach l2 + l3, above which a run is warned
+about: the paper's drives sag 0.2 % of the reach; at 5 % a drive is wound by ~3°."""
+
+# --- What a run may use: limits checked before anything is allocated -----------------------------
+
+MAX_MEMORY_BYTES = 2 * 1024**3
+"""Default memory budget of one run [bytes]: every command estimates what it will allocate
+(samples, steps, buffers, frames) and refuses, before allocating, a run above it."""
+MAX_MEMORY_ENV = "AGROSIM_MAX_MEMORY"
+"""Environment variable that overrides :data:`MAX_MEMORY_BYTES` (``--max-memory`` overrides it)."""
+MAX_ADAPTIVE_STEPS = 100_000
+"""Most steps the adaptive analytic engine may be predicted to need for one case (with a
+Python right-hand side, about a millisecond each)."""
+MAX_ADAPTIVE_STEPS_ENV = "AGROSIM_MAX_STEPS"
+"""Environment variable that overrides :data:`MAX_ADAPTIVE_STEPS` (``--max-steps`` overrides
+it)."""
 
 # --- The paper's data and published results, and the reproduction study -------------------------
 
@@ -204,6 +354,96 @@ REAL_FRONTIER_GRID = 13
 resolution, 0.4 % in v_max)."""
 FRONTIER_MODEL_ERROR = "stiffness −10 %"
 """The controller-model error of the second frontier (the worst one for the feedforward)."""
+JOINT_SPEED_THRESHOLD_TOL_MPS = 1e-3
+"""Width of the bracket to which the v_max where a joint first exceeds
+:data:`JOINT_SPEED_LIMIT_RAD_S` (a_max = :data:`AMAX_PER_VMAX_PER_S` · v_max) is bisected [m/s]."""
+MOTION_MAXIMA_TAIL_S = 0.01
+"""Tail of runs whose only results are maxima over the motion 0 ≤ t ≤ T [s] (the factorial, the
+fit, its valley): the batched engine stops each case at T + tail, and its maxima over t ≤ T do
+not depend on the tail."""
+FIT_MISFIT_LEVELS = (0.01, 0.05)
+"""Misfit levels (largest |relative difference| from the three published maxima) at which the
+fit's valley reports the ranges of k and c/k."""
+FIT_VALLEY_STIFFNESS_SPAN = (0.72, 1.6)
+"""The valley's grid of k spans these multiples of the fitted k (log-spaced)."""
+FIT_VALLEY_LAG_SPAN = (0.9, 1.1)
+"""The valley's grid of c/k spans these multiples of the fitted c/k (evenly spaced)."""
+FIT_VALLEY_GRID = (7, 5)
+"""Points of the valley's simulated grid, k × c/k; between them each variant's maximum is
+interpolated by a bicubic spline (checked against direct runs in every reproduction)."""
+FIT_VALLEY_FINE = 401
+"""Points per axis of the fine grid the interpolated misfit is evaluated on."""
+ENGINE_AGREEMENT_M = 2e-6
+"""Largest pointwise gap of Δp(t) allowed between MuJoCo (RK4, its default step) and the analytic
+engine over the Table 1 variants and both damper readings [m] (asserted by the tests)."""
+
+# --- Modes and input shaping ---------------------------------------------------------------------
+
+EI_VTOL = 0.05
+"""V_tol of the extra-insensitive shaper, and the residual vibration under which a shaper's
+frequency error counts as tolerated (its insensitivity band) [1]."""
+SHAPING_ERRORS = tuple(round(0.1 * i, 1) for i in range(-3, 4))
+"""The controller's frequency errors δ of the robustness study's runs, −30 … +30 % [1] (the
+theory curves beside them are drawn on a fine grid)."""
+SHAPING_COMBINATION_ERROR = -0.10
+"""The controller's drive-stiffness error of the combination study (feedforward with and without
+shaping): k_controller = (1 − 0.10) k [1]."""
+RING_MATCH_TOLERANCE = 0.01
+"""Largest relative gap between the fitted ring's frequency and a linearised mode's for the
+ring to count as the arm's natural oscillation [1]."""
+SETTLE_BAND_M = 1e-4
+"""Distance from its rest offset within which the ringing arm counts as settled [m]."""
+RING_MODES = 3
+"""Damped sinusoids fitted to the ring after braking: the arm's three modes (the in-plane
+shoulder mode, the joint-1 swing and the elbow mode)."""
+MODES_ALONG_SAMPLES = 11
+"""Poses along a path at which ``agrosim modes --path`` linearises the arm."""
+MODAL_MAP_STEP_M = 0.05
+"""Grid spacing of the workspace map of the lowest natural frequency [m]."""
+
+# --- Pick cycles ---------------------------------------------------------------------------------
+
+CYCLE_PHASES = ("move", "dwell", "return")
+"""The ``phase`` column of a cycle's ``timeseries.csv``: moving towards a fruit (the approach line
+included), dwelling at it (waiting until settled included), returning to the home point."""
+PLANNERS = ("agrosim", "baseline")
+"""The two cycle planners: agrosim's compliance-aware one, and the compliance-unaware baseline
+(time-optimal jerk-limited motion, then waiting until the arm settles)."""
+CYCLE_LIMITS_VARIANT = "III"
+"""The Table 1 variant whose largest joint acceleration and jerk are a task's default limits."""
+CYCLE_LIMITS_PROFILE: ProfileName = "sine"
+"""The profile that variant is read with for those defaults: the sin² ramps, whose jerk is
+finite (the trapezoid's acceleration jumps, so its jerk is unbounded)."""
+CYCLE_LIMITS_SAMPLES = 4001
+"""Samples per smooth piece of that path at which its joint acceleration and jerk are taken."""
+CYCLE_JERK_STEP_S = 1e-6
+"""Step of the central difference of θ̈ that gives that path's joint jerk [s]."""
+CYCLE_TAIL_S = 0.01
+"""Time simulated after a cycle ends at rest at home [s]."""
+SETTLE_HORIZON_S = 2.0
+"""Longest wait for the arm to settle within tolerance that the planners simulate [s]."""
+CYCLE_ENGINE_AGREEMENT = 0.05
+"""Largest relative gap between MuJoCo's and the analytic engine's error maxima of a window
+(dwell, approach line) for the two to agree [1] (below :data:`ENGINE_AGREEMENT_M` the gap is
+compared with that instead: the engines' stated pointwise agreement)."""
+CANOPY_SEED = 17
+"""Seed of the canopy-like fruit positions of the pick-cycle benchmark."""
+CANOPY_FRUITS = 50
+"""Fruits in the benchmark's canopy."""
+CANOPY_CLUSTERS = 12
+"""Clusters (fruiting branches) the benchmark's fruits hang in."""
+CANOPY_WALL_M = ((-0.6, 0.6), (1.05, 1.35), (0.7, 1.6))
+"""The fruiting wall the clusters' centres are drawn in, uniformly: x, y, z ranges [m] — a
+trellised row about 1.2 m in front of the arm's base, 0.7 to 1.6 m high."""
+CANOPY_SPREAD_M = (0.06, 0.03, 0.06)
+"""Standard deviation of a fruit's offset from its cluster's centre along x, y, z [m] (the
+fruit stays inside the wall)."""
+CYCLE_HOME_M = (0.6, 0.4, 0.6)
+"""The home (drop) point of the benchmark's and the example's cycles [m]: low, to the side."""
+CYCLE_DWELL_S = 0.25
+"""Dwell at each fruit of the benchmark's cycles [s] (grasp and detach)."""
+CYCLE_APPROACH_M = 0.05
+"""Length of the straight approach line of the benchmark's cycles [m]."""
 
 # --- Drives ---------------------------------------------------------------------------------------
 

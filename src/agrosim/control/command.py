@@ -15,14 +15,17 @@ array of times (:meth:`DriveCommand.values`), and gives each engine the form it 
   :meth:`~DriveCommand.history` (node values for MuJoCo's interpolated control history).
 
 Without compensation the command depends only on the path, the IK branch and the geometry, so
-the tables are cached on those: sweeps over drive values build them once.
+the tables are cached on those (in a cache bounded in bytes, :data:`CACHE_BYTES`): sweeps over
+drive values build them once. Long arrays of times are evaluated block by block
+(:data:`SAMPLE_BLOCK`), and what building a command allocates is estimated before it is built
+(:func:`command_bytes`, :mod:`agrosim.scenario.budget`).
 """
 
 from __future__ import annotations
 
-import functools
 import itertools
 import math
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -31,17 +34,19 @@ from numpy.typing import NDArray
 
 from agrosim.control.chebyshev import PiecewiseChebyshev
 from agrosim.control.compensation import (
+    TORQUE_NODE_S,
     PiecewiseTorque,
     RelativeFilter,
     relative_filter,
     torque_along,
 )
-from agrosim.control.motor import ONE_SIDED_S, MotorLaw
+from agrosim.control.motor import CELL_S, DEGREE, FORCING_NODE_S, ONE_SIDED_S, MotorLaw
 from agrosim.model import ArmParameters
 from agrosim.physics.drives import Drive
 from agrosim.physics.two_inertia import TwoInertiaDrive
 from agrosim.scenario import Scenario
 from agrosim.scenario.path import Reference
+from agrosim.scenario.segments import ReferenceMotion
 
 Array = NDArray[np.float64]
 
@@ -54,6 +59,94 @@ JUMP_TOLERANCE = 1e-9
 """A one-sided difference at a breakpoint below this [rad, rad/s, N·m] (relative to the
 channel's scale) is no jump: the command is continuous there."""
 
+FLOAT_BYTES = 8
+"""Size of one float64 [bytes]."""
+SAMPLE_BYTES = 480
+"""Peak memory of evaluating the command at one time [bytes]: the IK of the path and its
+temporaries (measured 409 B per time with ``tracemalloc``, tests/test_budget.py)."""
+JET_BYTES = 900
+"""Peak memory of the two-inertia feedforward's exact inversion at one time [bytes]: the IK and
+inverse-dynamics jets and their temporaries, the cells' coefficients (measured 630 B per time
+with ``tracemalloc``, tests/test_budget.py)."""
+TORQUE_NODE_BYTES = 600
+"""Memory per node of a compensation's Pinocchio torque splines and of the relative damper's
+exact filter over them [bytes] (measured 453 B, tests/test_budget.py)."""
+COMMAND_BASE_BYTES = 150_000
+"""Memory a compensated command needs whatever its length [bytes]: the controller's Pinocchio
+data, the splines' and the filter's fixed parts (measured up to 80 kB)."""
+CACHE_BYTES = 256 * 1024**2
+"""Most memory the cache of reference tables keeps [bytes]."""
+SAMPLE_BLOCK = 65536
+"""Times evaluated at once: longer arrays are sampled block by block, so that evaluating the
+command needs at most SAMPLE_BLOCK × :data:`SAMPLE_BYTES` beyond its result."""
+
+
+def sampling_bytes(n: int) -> float:
+    """Peak memory of sampling the command at ``n`` times, besides the result [bytes]."""
+    return min(n, SAMPLE_BLOCK) * SAMPLE_BYTES
+
+
+def interpolant_bytes(duration_s: float, channels: int) -> float:
+    """Peak memory of :meth:`DriveCommand.interpolant` over a piece of ``duration_s`` [bytes].
+
+    Its Chebyshev points (:data:`CHEBYSHEV_DEGREE` + 1 per cell of at most
+    :data:`CHEBYSHEV_CELL_S`), the command sampled there and the cells' coefficients and their
+    conversion (about five rows of the channels per point).
+    """
+    points = (math.ceil(duration_s / CHEBYSHEV_CELL_S) + 1) * (CHEBYSHEV_DEGREE + 1)
+    return sampling_bytes(points) + points * 5 * channels * FLOAT_BYTES
+
+
+def table_bytes(channels: int) -> float:
+    """Memory a step table keeps per step [bytes]: 3 rows of the channels, times, step, lengths.
+
+    See :class:`StepTable`; building it needs about twice that more, per step, besides
+    :func:`sampling_bytes`.
+    """
+    return FLOAT_BYTES * (3 * channels + 4)
+
+
+def held_bytes(channels: int, scheme: str) -> float:
+    """Memory of MuJoCo's controls per step while they are built [bytes] (held or history).
+
+    The result (one row of the channels) and, for the exact ``mean``, the 6 Gauss points' values.
+    """
+    return FLOAT_BYTES * channels * (7 if scheme == "mean" else 2)
+
+
+def _in_blocks(f: Callable[[Array], Array], t: Array) -> Array:
+    """``f`` (values (n, m)) evaluated on ``t`` block by block, filled into one result."""
+    flat = t.reshape(-1)
+    first = f(flat[:SAMPLE_BLOCK])
+    out = np.empty((flat.size, first.shape[-1]))
+    out[:SAMPLE_BLOCK] = first
+    for lo in range(SAMPLE_BLOCK, flat.size, SAMPLE_BLOCK):
+        out[lo : lo + SAMPLE_BLOCK] = f(flat[lo : lo + SAMPLE_BLOCK])
+    return out.reshape((*t.shape, out.shape[-1]))
+
+
+def command_bytes(scenario: Scenario, duration_s: float | None = None) -> float:
+    """Memory that building the drive command of ``scenario`` allocates [bytes] (an estimate).
+
+    ``duration_s`` is the motion's time [s] when the plan follows a motion of its own (a pick
+    cycle's), else the scenario's path's.
+
+    Nothing for the IK reference itself (it is evaluated when sampled, see
+    :data:`SAMPLE_BYTES`); for a compensation of the paper's drive, its torque nodes along the
+    motion (and the relative damper's filter over them); for a two-inertia drive's feedforward,
+    the exact inversion at its forcing nodes and at the Chebyshev points of its cells.
+    """
+    if scenario.compensation == "none":
+        return 0.0
+    motion_s = scenario.duration_s if duration_s is None else duration_s
+    if scenario.drive is None:
+        return (motion_s / TORQUE_NODE_S + 4) * TORQUE_NODE_BYTES + COMMAND_BASE_BYTES
+    if scenario.compensation == "static":
+        return 0.0  # G(q_r) where sampled
+    forcing = motion_s / FORCING_NODE_S + 2
+    cells = (motion_s / CELL_S + 1) * (DEGREE + 1)
+    return (forcing + cells) * JET_BYTES + COMMAND_BASE_BYTES
+
 
 class _PaperLaw:
     """θ_cmd, θ̇_cmd of the paper's drive for each compensation (:mod:`.compensation`)."""
@@ -62,7 +155,7 @@ class _PaperLaw:
     link_feedback_gain = 0.0
 
     def __init__(
-        self, reference: Reference, scenario: Scenario, arm: ArmParameters, model_file: str
+        self, reference: ReferenceMotion, scenario: Scenario, arm: ArmParameters, model_file: str
     ) -> None:
         self.reference, self.scenario, self.arm = reference, scenario, arm
         self._static: PiecewiseTorque | None = None
@@ -130,7 +223,7 @@ class DriveCommand:
 
     def __init__(
         self,
-        reference: Reference,
+        reference: ReferenceMotion,
         scenario: Scenario,
         arm: ArmParameters,
         model_file: str,
@@ -172,11 +265,18 @@ class DriveCommand:
 
     @property
     def _geometry_only(self) -> bool:
-        return self.scenario.compensation == "none"
+        # Without compensation a line's command is its IK alone: cached across plans.
+        return self.scenario.compensation == "none" and isinstance(self.reference, Reference)
 
     def values(self, t: Array) -> Array:
-        """Every channel at times ``t`` (any shape), ``t.shape + (channels,)``."""
-        return self.law.values(np.asarray(t, dtype=float))
+        """Every channel at times ``t`` (any shape), ``t.shape + (channels,)``.
+
+        More than :data:`SAMPLE_BLOCK` times are evaluated block by block.
+        """
+        t = np.asarray(t, dtype=float)
+        if t.size > SAMPLE_BLOCK:  # in blocks, so that the IK's temporaries stay small
+            return _in_blocks(self.law.values, t)
+        return self.law.values(t)
 
     def sample(self, t: Array) -> tuple[Array, Array]:
         """θ_cmd [rad] and θ̇_cmd [rad/s] at times ``t`` [s], each ``t.shape + (3,)``.
@@ -264,6 +364,7 @@ class DriveCommand:
 
     def _tabulated(self, kind: str, h: float, nstep: int, delay: int) -> object:
         if self._geometry_only:
+            assert isinstance(self.reference, Reference)
             return _reference_tabulated(
                 self.reference, self.arm.geometry(), self.channels, kind, h, nstep, delay
             )
@@ -295,7 +396,19 @@ def _tabulate(
     return out
 
 
-@functools.lru_cache(maxsize=128)
+_TABLES: OrderedDict[tuple[object, ...], object] = OrderedDict()
+"""Reference tables by (reference, geometry, channels, kind, step, steps, delay), oldest first."""
+
+
+def _nbytes(value: object) -> int:
+    if isinstance(value, StepTable):
+        names = ("times", "values", "step", "starts", "lengths")
+        return sum(getattr(value, f).nbytes for f in names)
+    if isinstance(value, tuple):
+        return sum(_nbytes(v) for v in value)
+    return int(getattr(value, "nbytes", 0))
+
+
 def _reference_tabulated(
     reference: Reference,
     geometry: ArmParameters,
@@ -305,12 +418,28 @@ def _reference_tabulated(
     nstep: int,
     delay: int,
 ) -> object:
-    def values(t: Array) -> Array:
-        _, q, qd, _ = reference.at(geometry, t)
-        extra = [np.zeros_like(q)] * ((channels - 6) // 3)
-        return np.concatenate([q, qd, *extra], axis=-1)
+    """A line's IK command in one of its forms, from a cache that keeps at most CACHE_BYTES."""
+    key = (reference, geometry, channels, kind, h, nstep, delay)
+    if key in _TABLES:
+        _TABLES.move_to_end(key)
+        return _TABLES[key]
 
-    return _tabulate(values, reference.breakpoints_s, kind, h, nstep, delay)
+    def values(t: Array) -> Array:
+        def block(x: Array) -> Array:
+            _, q, qd, _ = reference.at(geometry, x)
+            extra = [np.zeros_like(q)] * ((channels - 6) // 3)
+            return np.concatenate([q, qd, *extra], axis=-1)
+
+        t = np.asarray(t, dtype=float)
+        return _in_blocks(block, t) if t.size > SAMPLE_BLOCK else block(t)
+
+    value = _tabulate(values, reference.breakpoints_s, kind, h, nstep, delay)
+    _TABLES[key] = value
+    kept = sum(_nbytes(v) for v in _TABLES.values())
+    while kept > CACHE_BYTES and len(_TABLES) > 1:  # the newest entry always stays
+        _, old = _TABLES.popitem(last=False)
+        kept -= _nbytes(old)
+    return value
 
 
 def _build_table(
@@ -367,7 +496,12 @@ def _step_means(
 
 def clear_cache() -> None:
     """Forget every cached reference command (benchmarks measure cold builds with it)."""
-    _reference_tabulated.cache_clear()
+    _TABLES.clear()
+
+
+def cached_bytes() -> int:
+    """Memory the cache of reference tables keeps now [bytes]."""
+    return sum(_nbytes(v) for v in _TABLES.values())
 
 
 def build_command(
@@ -375,7 +509,7 @@ def build_command(
     arm: ArmParameters,
     model_file: str,
     drive: Drive,
-    reference: Reference | None = None,
+    reference: ReferenceMotion | None = None,
 ) -> DriveCommand:
-    """The drive command of ``scenario`` for ``drive`` (along ``reference``, default its own)."""
+    """The drive command of ``scenario`` for ``drive``, along ``reference`` (default: its own)."""
     return DriveCommand(reference or scenario.motion, scenario, arm, model_file, drive)

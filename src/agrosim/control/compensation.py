@@ -29,17 +29,19 @@ import functools
 import itertools
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
-from scipy.interpolate import CubicSpline, PPoly
 
 from agrosim.control.filters import FirstOrderFilter
 from agrosim.model import ArmParameters
-from agrosim.model.pinocchio import load_pinocchio
 from agrosim.scenario import Scenario
-from agrosim.scenario.path import Reference
+from agrosim.scenario.segments import ReferenceMotion
+
+if TYPE_CHECKING:  # imported where used: the paper's setup (no compensation) needs neither
+    import pinocchio as pin
+    from scipy.interpolate import CubicSpline, PPoly
 
 Array = NDArray[np.float64]
 TorqueFunction = Callable[[Array, Array, Array], Array]
@@ -56,6 +58,10 @@ that is 1.6e-10 rad. A per-step loop over Pinocchio would cost seconds on long p
 @functools.lru_cache(maxsize=16)
 def controller_model(model_file: str, mass_scale: float) -> pin.Model:
     """The controller's Pinocchio model: the file's arm with link masses and inertias scaled."""
+    import pinocchio as pin
+
+    from agrosim.model.pinocchio import load_pinocchio
+
     model = load_pinocchio(Path(model_file))
     for i in range(1, model.njoints):
         Y = model.inertias[i]
@@ -65,6 +71,8 @@ def controller_model(model_file: str, mass_scale: float) -> pin.Model:
 
 def rnea_function(model: pin.Model) -> TorqueFunction:
     """τ(q, q̇, q̈) = ``pinocchio.rnea`` row by row, (n, 3) [N·m]."""
+    import pinocchio as pin
+
     data = model.createData()
 
     def f(q: Array, qd: Array, qdd: Array) -> Array:
@@ -77,6 +85,8 @@ def rnea_function(model: pin.Model) -> TorqueFunction:
 
 def gravity_function(model: pin.Model) -> TorqueFunction:
     """G(q) = ``pinocchio.computeGeneralizedGravity`` row by row, (n, 3) [N·m]."""
+    import pinocchio as pin
+
     data = model.createData()
 
     def f(q: Array, _qd: Array, _qdd: Array) -> Array:
@@ -91,7 +101,9 @@ class PiecewiseTorque:
     Built once: the nodes of each piece depend only on the piece, never on the times asked for.
     """
 
-    def __init__(self, reference: Reference, arm: ArmParameters, f: TorqueFunction) -> None:
+    def __init__(self, reference: ReferenceMotion, arm: ArmParameters, f: TorqueFunction) -> None:
+        from scipy.interpolate import CubicSpline
+
         self._edges = (0.0, *reference.breakpoints_s)
         rest = reference.at(arm, np.array([-1.0, self._edges[-1] + 1.0]))
         self._before, self._after = f(rest[1], rest[2], rest[3])
@@ -110,11 +122,17 @@ class PiecewiseTorque:
         val, der = np.empty((flat.size, 3)), np.zeros((flat.size, 3))
         val[flat < 0] = self._before
         val[flat > self._edges[-1]] = self._after
-        for i, (lo, hi) in enumerate(itertools.pairwise(self._edges)):
-            last = i == len(self._pieces) - 1
-            sel = (flat >= lo) & ((flat <= hi) if last else (flat < hi))
-            if sel.any():
-                val[sel], der[sel] = self._pieces[i](flat[sel]), self._pieces[i](flat[sel], 1)
+        inside = np.flatnonzero((flat >= 0) & (flat <= self._edges[-1]))
+        # Piece i holds [edge_i, edge_i+1); the last one its end too. Group the times by piece
+        # (one sort), so that a motion of many pieces costs O(n log n), not O(n × pieces).
+        piece = np.clip(
+            np.searchsorted(self._edges, flat[inside], side="right") - 1, 0, len(self._pieces) - 1
+        )
+        order = np.argsort(piece, kind="stable")
+        bounds = np.searchsorted(piece[order], np.arange(len(self._pieces) + 1))
+        for i in np.flatnonzero(np.diff(bounds)):
+            sel = inside[order[bounds[i] : bounds[i + 1]]]
+            val[sel], der[sel] = self._pieces[i](flat[sel]), self._pieces[i](flat[sel], 1)
         return val.reshape((*t.shape, 3)), der.reshape((*t.shape, 3))
 
     @property
@@ -129,6 +147,8 @@ class PiecewiseTorque:
 
     def ppoly(self) -> PPoly:
         """The pieces as one cubic PPoly over [0, T] (jumps between pieces kept)."""
+        from scipy.interpolate import PPoly
+
         x = np.concatenate([p.x[:-1] for p in self._pieces] + [self._pieces[-1].x[-1:]])
         return PPoly.construct_fast(np.concatenate([p.c for p in self._pieces], axis=1), x)
 
@@ -153,7 +173,7 @@ class RelativeFilter:
 
 @functools.lru_cache(maxsize=64)
 def torque_along(
-    reference: Reference, arm: ArmParameters, model_file: str, mass_scale: float, kind: str
+    reference: ReferenceMotion, arm: ArmParameters, model_file: str, mass_scale: float, kind: str
 ) -> PiecewiseTorque:
     """The controller's ``rnea`` (``kind = "rnea"``) or gravity torque along a reference.
 
@@ -167,7 +187,7 @@ def torque_along(
 
 @functools.lru_cache(maxsize=64)
 def relative_filter(
-    reference: Reference,
+    reference: ReferenceMotion,
     arm: ArmParameters,
     model_file: str,
     mass_scale: float,

@@ -36,7 +36,6 @@ from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.interpolate import CubicHermiteSpline, PPoly
 
 from agrosim.control.chebyshev import PiecewiseChebyshev
 from agrosim.control.filters import FirstOrderFilter
@@ -46,6 +45,7 @@ from agrosim.physics.dynamics import gravity, gravity_jacobian, inverse_dynamics
 from agrosim.physics.two_inertia import TwoInertiaDrive
 from agrosim.scenario import Scenario
 from agrosim.scenario.path import Reference
+from agrosim.scenario.segments import JetMotion, ReferenceMotion
 
 Array = NDArray[np.float64]
 
@@ -67,6 +67,14 @@ CHANNELS = 9
 """θ_cmd (3) [rad], θ̇_cmd (3) [rad/s], τ_ff (3) [N·m]."""
 
 
+def link_feedback_gain(scenario: Scenario) -> float:
+    """γ of the link-side feedback the engines close around a two-inertia motor loop [1].
+
+    The scenario's feedback gain under ``feedback``, else 0 (no link-side feedback).
+    """
+    return float(scenario.feedback_gain) if scenario.compensation == "feedback" else 0.0
+
+
 def scaled_arm(arm: ArmParameters, mass_scale: float) -> ArmParameters:
     """The arm with every link mass and inertia scaled (a controller's model error)."""
     if mass_scale == 1.0:
@@ -83,7 +91,9 @@ class Inversion:
     differ only in the plant, share it.
     """
 
-    def __init__(self, reference: Reference, arm: ArmParameters, drive: TwoInertiaDrive) -> None:
+    def __init__(
+        self, reference: ReferenceMotion, arm: ArmParameters, drive: TwoInertiaDrive
+    ) -> None:
         """Check the profile and solve the deflection filter.
 
         Raises:
@@ -98,14 +108,22 @@ class Inversion:
     def _check_profile(self) -> None:
         rigid = bool(np.any(self.drive.c_t == 0))
         need = 3 if rigid else 2
+        what = "q⁗ (some c_t = 0)" if rigid else "q⃛"
+        if not isinstance(self.reference, JetMotion):
+            raise DriveError(
+                f"the feedforward of a two-inertia drive needs {what} of the reference, which "
+                "this motion does not give"
+            )
         have = self.reference.continuous_derivatives
         if have < need:
-            what = "q⁗ (some c_t = 0)" if rigid else "q⃛"
-            ok = "smooth-jerk or sine" if rigid else "scurve, smooth-jerk or sine"
+            if isinstance(self.reference, Reference):
+                ok = "smooth-jerk or sine" if rigid else "scurve, smooth-jerk or sine"
+                fix = f"; use --profile {ok}"
+            else:
+                fix = " (its pieces join with a jump in that derivative)"
             raise DriveError(
-                f"the feedforward of a two-inertia drive needs {what}, which this profile makes "
-                f"unbounded (its motion is continuous up to derivative {have} only); use "
-                f"--profile {ok}"
+                f"the feedforward of a two-inertia drive needs {what}, which this motion makes "
+                f"unbounded (it is continuous up to derivative {have} only){fix}"
             )
 
     def _torques(self, t: Array) -> tuple[Array, ...]:
@@ -113,6 +131,7 @@ class Inversion:
 
         τ̈_s (which needs q⁗) only when a joint has c_t = 0; zeros otherwise.
         """
+        assert isinstance(self.reference, JetMotion)  # checked at construction
         qj = self.reference.jet(self.arm, t, self._order)
         tau = inverse_dynamics_jet(self.arm, qj).derivatives()
         qd = qj.derivatives()
@@ -123,6 +142,8 @@ class Inversion:
 
     def _deflection_filter(self) -> FirstOrderFilter:
         """c_t ė + k e = τ_s(t) for the joints with c_t > 0 (others are given e = τ_s/k)."""
+        from scipy.interpolate import CubicHermiteSpline, PPoly
+
         edges = (0.0, *self.reference.breakpoints_s)
         pieces = []
         for lo, hi in itertools.pairwise(edges):
@@ -203,7 +224,7 @@ class Inversion:
 
 
 @functools.lru_cache(maxsize=64)
-def inversion(reference: Reference, arm: ArmParameters, drive: TwoInertiaDrive) -> Inversion:
+def inversion(reference: ReferenceMotion, arm: ArmParameters, drive: TwoInertiaDrive) -> Inversion:
     """The inversion of ``reference`` for the controller model (``arm``, ``drive``), built once."""
     return Inversion(reference, arm, drive)
 
@@ -215,7 +236,7 @@ class MotorLaw:
 
     def __init__(
         self,
-        reference: Reference,
+        reference: ReferenceMotion,
         scenario: Scenario,
         arm: ArmParameters,
         drive: TwoInertiaDrive,
@@ -237,9 +258,7 @@ class MotorLaw:
         self.drive = drive.with_values(
             stiffness_nm_per_rad=tuple(drive.k * float(scenario.controller_stiffness_scale))
         )
-        self.link_feedback_gain = (
-            float(scenario.feedback_gain) if self.compensation == "feedback" else 0.0
-        )
+        self.link_feedback_gain = link_feedback_gain(scenario)
         self.inversion: Inversion | None = None
         if self.compensation in ("feedforward", "feedback"):
             self.inversion = inversion(reference, self.arm, self.drive)

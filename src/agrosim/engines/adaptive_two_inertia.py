@@ -42,6 +42,8 @@ Array = NDArray[np.float64]
 
 MAX_SWITCHES = 10_000
 """More clip switches than this in one run is chattering: an error."""
+ROUNDING = 1e-12
+"""Relative gap between a sample time and the run's end below which they are one time."""
 
 
 def _event_targets(mode: NDArray[np.int64]) -> list[tuple[int, int]]:
@@ -135,9 +137,12 @@ def simulate_two_inertia(
                 )
             nfev += sol.nfev
             t_end = float(sol.t[-1])
-            sel = np.flatnonzero((t_out > t) & (t_out <= t_end))
+            # The run's last sample may lie a rounding hair after its end (sums of durations):
+            # it is the end state.
+            slack = ROUNDING * max(1.0, t_end) if t_end >= end else 0.0
+            sel = np.flatnonzero((t_out > t) & (t_out <= t_end + slack))
             if sel.size:
-                Y[sel] = sol.sol(t_out[sel]).T
+                Y[sel] = sol.sol(np.minimum(t_out[sel], t_end)).T
             lo_m, hi_m = max(t, 0.0), min(t_end, T)
             if hi_m > lo_m:
                 saturated += (mode != 0) * (hi_m - lo_m)

@@ -6,6 +6,12 @@ paper's drives follow :func:`agrosim.physics.drives.drive_torque`; the command i
 evaluated at the integrator's own times (no held controls), and the integration is split at the
 command's breakpoints, where the commanded acceleration jumps, so that the adaptive high-order
 method (DOP853) never steps across a discontinuity.
+
+An adaptive solver on a stiff arm takes about one step per radian of its fastest mode
+(:data:`agrosim.choices.ADAPTIVE_RADIANS_PER_STEP`): before integrating, the steps are predicted
+from the plan's fastest mode (with a two-inertia drive, of the motors and links together) and the
+run is refused above the step limit, as it is above the memory limit
+(:mod:`agrosim.scenario.budget`).
 """
 
 from __future__ import annotations
@@ -21,13 +27,19 @@ from scipy.integrate import solve_ivp
 
 from agrosim import choices
 from agrosim.choices import Equations
+from agrosim.control.command import interpolant_bytes
 from agrosim.engines.base import BatchResult, Case, EngineBase, SimulationResult
 from agrosim.engines.sampling import sample_times
 from agrosim.errors import ScenarioError, SimulationError
 from agrosim.physics.drives import drive_torque
 from agrosim.physics.dynamics import terms
 from agrosim.physics.kinematics import forward
-from agrosim.plan import as_plan
+from agrosim.plan import Outline, as_plan
+from agrosim.scenario.budget import check_memory, check_steps
+
+SAMPLE_OUT_BYTES = 1000
+"""Memory per output sample [bytes]: the result's arrays, the command and P sampled there, the
+solver's output at the sample and the summary's temporaries."""
 
 
 @dataclass
@@ -58,10 +70,42 @@ class AnalyticEngine(EngineBase):
         """Every case one after the other (this engine is the reference, not the fast one)."""
         return BatchResult.from_results([self.simulate(c) for c in cases])
 
+    def predicted_steps(self, plan: Outline) -> float:
+        """Steps DOP853 will need, at least about: |λ| (T + tail) / radians per step."""
+        return plan.modes.fastest_rate_per_s * plan.end_time_s / choices.ADAPTIVE_RADIANS_PER_STEP
+
+    def memory_bytes(self, plan: Outline) -> float:
+        """Estimated peak memory of one run [bytes].
+
+        Per sample, and per node of the largest piece's command interpolant (its 6 channels, 9
+        for a two-inertia drive).
+        """
+        edges = [0.0, *[b for b in plan.reference.breakpoints_s if b < plan.end_time_s]]
+        edges.append(plan.end_time_s)
+        longest = max(hi - lo for lo, hi in itertools.pairwise(edges))
+        nsample = plan.end_time_s / self.sample_period_s + 1
+        channels = 6 if plan.two_inertia is None else 9
+        return nsample * SAMPLE_OUT_BYTES + interpolant_bytes(longest, channels)
+
+    def check(self, case: Case) -> None:  # noqa: D102
+        plan = as_plan(case)
+        s, modes = plan.scenario, plan.modes
+        check_steps(
+            self.predicted_steps(plan),
+            f"the adaptive analytic engine on {s.name} (fastest mode |λ| = "
+            f"{modes.fastest_rate_per_s:.4g} 1/s over {plan.end_time_s:.4g} s)",
+        )
+        check_memory(
+            self.memory_bytes(plan),
+            f"the adaptive analytic engine on {s.name} "
+            f"({plan.end_time_s / self.sample_period_s + 1:,.0f} samples)",
+        )
+
     def simulate(self, case: Case) -> SimulationResult:
         """Simulate one case; returns its time series."""
         plan = as_plan(case)
         s = plan.scenario
+        self.check(plan)
         if self.equations == "printed" and s.payload_kg:
             raise ScenarioError(
                 "the printed equations (1)-(3) assume the paper's links; use the derived "

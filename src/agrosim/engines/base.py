@@ -8,9 +8,10 @@ Both accept scenarios too, planned on the shipped model.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import threading
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, fields
-from typing import Any, ClassVar, Protocol, runtime_checkable
+from typing import Any, ClassVar, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -19,6 +20,7 @@ from agrosim.plan import Plan
 from agrosim.scenario import Scenario
 
 Array = NDArray[np.float64]
+T = TypeVar("T")
 Case = Scenario | Plan
 """What an engine takes: a scenario (planned on the shipped model) or a plan."""
 
@@ -176,8 +178,11 @@ class BatchResult:
         )
 
     @classmethod
-    def merge(cls, parts: Sequence[tuple[list[int], BatchResult]], n: int) -> BatchResult:
-        """One batch result in case order from the results of groups of cases (index lists)."""
+    def merge(cls, parts: Sequence[tuple[Sequence[int], BatchResult]], n: int) -> BatchResult:
+        """One result of ``n`` cases in case order from parts, each with the case indices it holds.
+
+        A drive field no part has stays ``None``; rows of a part without it are NaN.
+        """
         if len(parts) == 1 and list(parts[0][0]) == list(range(n)):
             return parts[0][1]
         out: dict[str, Array | None] = {}
@@ -190,7 +195,7 @@ class BatchResult:
             full = np.full((n, *like.shape[1:]), np.nan)
             for idx, a in arrays:
                 if a is not None:
-                    full[idx] = a
+                    full[np.asarray(idx, dtype=int)] = a
             out[f.name] = full
         return cls(**out)  # type: ignore[arg-type]
 
@@ -232,3 +237,62 @@ class EngineBase:
 
     def close(self) -> None:
         """Release what the engine holds (thread pools); it stays usable."""
+
+    def check(self, case: Case) -> Any:
+        """Refuse, before anything is allocated, a run of ``case`` this engine cannot vouch for.
+
+        Engines check their step against the plan's fastest mode and the run's memory and steps
+        against the limits (:mod:`agrosim.scenario.budget`); ``simulate`` does the same. Returns
+        the step taken, for fixed-step engines, else ``None``.
+
+        Raises:
+            LimitError: the step, the memory or the steps are beyond what is allowed.
+        """
+        return None
+
+
+_done: threading.Event | None = None
+"""Set when the last :func:`run_interruptible` worker has finished (it may outlive an
+interrupt). An event rather than ``Thread.join``/``is_alive``: a ``join`` interrupted by a signal
+handler's exception can mark a running thread as stopped (CPython's bpo-45274 guard)."""
+WAIT_S = 0.05
+"""How often a waiting thread wakes to let signal handlers run [s]."""
+
+
+def run_interruptible(fn: Callable[[], T]) -> T:
+    """Run ``fn``, a long call into compiled code, in a worker thread and wait for its result.
+
+    Python runs signal handlers only in the main thread and only between bytecodes, so a long
+    ``mujoco.rollout`` or numba kernel called directly would hold off Ctrl-C (and the command
+    line's SIGTERM handler) until it returns. Both release the GIL, so here the caller waits in
+    short waits during which handlers run: an interrupt propagates at once, the worker (which
+    only fills arrays its caller allocated) finishes on its own, and the command line exits the
+    process. A call that starts while an interrupted worker still runs waits for it first: the
+    kernels must not run twice at once.
+    """
+    global _done
+    while _done is not None and not _done.wait(WAIT_S):
+        pass
+    box: dict[str, Any] = {}
+    done = threading.Event()
+
+    def target() -> None:
+        try:
+            box["value"] = fn()
+        except BaseException as exc:  # handed to the waiting thread
+            box["error"] = exc
+        finally:
+            done.set()
+
+    _done = done
+    threading.Thread(target=target, name="agrosim-engine", daemon=True).start()
+    while not done.wait(WAIT_S):
+        pass
+    if "error" in box:
+        raise box["error"]
+    return box["value"]
+
+
+def worker_running() -> bool:
+    """Whether an engine's worker thread is still running (after an interrupt)."""
+    return _done is not None and not _done.is_set()

@@ -25,6 +25,11 @@ How the controls follow the command between steps (``control_timing``):
 One case or many, every step runs in one multithreaded ``mujoco.rollout`` call with
 precomputed controls (cases that differ in drives or payload are separate ``MjModel`` copies
 edited in place, same size signature); P is read from the ``framepos`` sensor of site ``P``.
+
+The step is checked against the fastest mode of each plan (:mod:`agrosim.engines.stepping`; for a
+two-inertia drive, of links and motors together): the default 0.25 ms is refined where the plant
+needs it, a step the user gave is refused if it is too large. Before anything is allocated the
+run's memory is estimated and checked (:mod:`agrosim.scenario.budget`).
 """
 
 from __future__ import annotations
@@ -32,7 +37,6 @@ from __future__ import annotations
 import copy
 import functools
 import math
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -44,23 +48,44 @@ from mujoco import rollout
 
 from agrosim import choices
 from agrosim.choices import ControlTiming, Integrator
+from agrosim.control.command import held_bytes, sampling_bytes
 from agrosim.engines import mujoco_two_inertia as mj2
-from agrosim.engines.base import BatchResult, Case, DriveSeries, EngineBase, SimulationResult
+from agrosim.engines.base import (
+    BatchResult,
+    Case,
+    DriveSeries,
+    EngineBase,
+    SimulationResult,
+    run_interruptible,
+    worker_running,
+)
 from agrosim.engines.sampling import sample_times, steps_per_sample
+from agrosim.engines.stepping import Step, choose_step
 from agrosim.errors import ScenarioError, SimulationError
 from agrosim.model import ArmParameters, compiled
 from agrosim.model.files import resolve
 from agrosim.physics.drives import configure_mujoco
 from agrosim.physics.two_inertia import unclipped_motor_torque
-from agrosim.plan import Plan, as_plan
+from agrosim.plan import Outline, Plan, as_outline, as_plan
+from agrosim.scenario.budget import FLOAT_BYTES, available_cores, check_memory, check_threads
 
 FORCE_AT_LIMIT = 1e-12
 """A motor force within this fraction of τ_max is clipped (MuJoCo's clamp returns τ_max)."""
+SAMPLE_OUT_BYTES = 800
+"""Memory per output sample of one case's time series [bytes]: the result's 13 float64, the
+commanded P and angles sampled there (:data:`~agrosim.control.command.SAMPLE_BYTES`) and the
+summary's temporaries."""
+DRIVE_SAMPLE_BYTES = 1200
+"""More memory per output sample of a two-inertia case's time series [bytes]: its motor states,
+the command's 9 channels, the unclipped torque and the drive report's series."""
+BATCH_SAMPLE_BYTES = 160
+"""Memory per output sample per case of a batch's maxima [bytes]: the commanded P and five
+(…, 3) float64 temporaries of the error."""
 
 
 def default_threads() -> int:
-    """One rollout thread per core."""
-    return os.cpu_count() or 1
+    """One rollout thread per core this process may use."""
+    return available_cores()
 
 
 @dataclass
@@ -68,25 +93,62 @@ class MujocoEngine(EngineBase):
     """MuJoCo stepping the model file; one ``rollout`` call per batch."""
 
     name: ClassVar[str] = "mujoco"
-    timestep_s: float = choices.MUJOCO_TIMESTEP_S
-    """Integration step [s]."""
+    timestep_s: float | None = None
+    """Integration step [s]; ``None``: :data:`~agrosim.choices.MUJOCO_TIMESTEP_S`, refined for
+    a plan whose fastest mode needs it. A step given here is checked and never changed."""
     integrator: Integrator = choices.DEFAULT_INTEGRATOR
     """MuJoCo integrator."""
     sample_period_s: float = choices.SAMPLE_PERIOD_S
     """Output spacing [s], a whole multiple of the step."""
     control_timing: ControlTiming = choices.DEFAULT_CONTROL_TIMING
-    """``midpoint`` (default) or ``start`` of each step for the held command."""
+    """How the controls follow the command within a step (module doc); ``auto``: the drive's
+    and the command's own choice."""
     nthread: int | None = None
-    """Rollout threads (default one per core)."""
+    """Rollout threads (default one per core; at most the cores this process may use)."""
+    check_step: bool = True
+    """Check (or, by default, choose) the step against each plan's fastest mode. ``False``
+    integrates with the step as given, for studies of what a too-large step does."""
     _pool: rollout.Rollout | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         choices.INTEGRATOR.check(self.integrator)
         choices.CONTROL_TIMING.check(self.control_timing)
-        steps_per_sample(self.sample_period_s, self.timestep_s)
+        steps_per_sample(self.sample_period_s, self.default_step_s)
+        if self.nthread is not None:
+            check_threads(self.nthread, "rollout threads")
 
-    def describe(self) -> str:  # noqa: D102
-        return f"{self.integrator}, step {self.timestep_s * 1e3:g} ms"
+    @property
+    def default_step_s(self) -> float:
+        """The step given, or the engine's default [s]."""
+        return self.timestep_s if self.timestep_s is not None else choices.MUJOCO_TIMESTEP_S
+
+    def describe(self, timestep_s: float | None = None) -> str:
+        """One line naming the method and its step (``timestep_s``, else the default)."""
+        step = timestep_s if timestep_s is not None else self.default_step_s
+        return f"{self.integrator}, step {step * 1e3:.4g} ms"
+
+    def step_for(self, case: Case | Outline) -> Step:
+        """The step this engine takes for ``case`` (:func:`~agrosim.engines.stepping.choose_step`).
+
+        Raises:
+            LimitError: the step given is too large for the plan's fastest mode.
+        """
+        plan = as_outline(case)
+        rate = (
+            choices.MUJOCO_RK4_MAX_STEP_RATE
+            if self.integrator == "RK4"
+            else choices.MUJOCO_FIRST_ORDER_MAX_STEP_RATE
+        )
+        if not self.check_step:
+            return Step(self.default_step_s, self.default_step_s, 0.0, rate)
+        return choose_step(
+            plan,
+            self.timestep_s,
+            choices.MUJOCO_TIMESTEP_S,
+            rate,
+            self.sample_period_s,
+            f"MuJoCo's {self.integrator}",
+        )
 
     @property
     def threads(self) -> int:
@@ -100,9 +162,15 @@ class MujocoEngine(EngineBase):
         return self._pool
 
     def close(self) -> None:  # noqa: D102
-        if self._pool is not None:
-            self._pool.close()
+        if self._pool is not None and not worker_running():  # an interrupted rollout may still
+            self._pool.close()  # use the pool: closing it under it would crash the process
             self._pool = None
+
+    def check(self, case: Case) -> Step:  # noqa: D102
+        plan = as_plan(case)
+        step = self.step_for(plan)
+        self._check_memory([plan], step.timestep_s, single=True)
+        return step
 
     def control_scheme(self, plan: Plan) -> str:
         """The control timing this engine uses for ``plan`` (``auto`` resolved; module doc)."""
@@ -115,17 +183,19 @@ class MujocoEngine(EngineBase):
     def simulate(self, case: Case) -> SimulationResult:
         """Simulate one case; returns its time series."""
         plan = as_plan(case)
-        run = self._run([plan], single=True)
+        step = self.step_for(plan)
+        run = self._run([plan], step.timestep_s, single=True)
         stride = run.stride
         t_out = run.t_samples
         q_adr = run.link_qpos
         states = np.vstack([run.state0[0:1], run.state[0, stride - 1 : run.nstep - 1 : stride]])
         q = states[:, 1 + q_adr]
-        p = run.sensordata[0, ::stride, :3]
+        p = run.sensordata[0, ::stride, :3].copy()  # not a view: the step buffers can go
         values = plan.command.values(t_out)
         settings = {
             "integrator": self.integrator,
-            "timestep_s": self.timestep_s,
+            "timestep_s": step.timestep_s,
+            "timestep_refined": step.refined,
             "sample_period_s": self.sample_period_s,
             "control_timing": run.schemes[0],
             **plan.drive_settings(),
@@ -141,7 +211,7 @@ class MujocoEngine(EngineBase):
                 axis=-1,
             )
             u = unclipped_motor_torque(drive, y, values)
-            tau_m = run.sensordata[0, ::stride, 3:6]
+            tau_m = run.sensordata[0, ::stride, 3:6].copy()
             series = DriveSeries(
                 theta,
                 y[:, 9:12],
@@ -165,16 +235,21 @@ class MujocoEngine(EngineBase):
         )
 
     def simulate_batch(self, cases: Sequence[Case]) -> BatchResult:
-        """Simulate every case (one ``rollout`` call per drive model); returns the maxima."""
+        """Simulate every case, one ``rollout`` call per step size and drive model; the maxima.
+
+        Cases whose fastest mode needs a finer step than the default run in a call of their
+        own, so every case's numbers are those of its own single run.
+        """
         plans = [as_plan(c) for c in cases]
-        groups: dict[bool, list[int]] = {}
+        groups: dict[tuple[float, bool], list[int]] = {}
         for i, p in enumerate(plans):
-            groups.setdefault(p.two_inertia is not None, []).append(i)
-        parts = [(idx, self._batch([plans[i] for i in idx])) for idx in groups.values()]
+            key = (self.step_for(p).timestep_s, p.two_inertia is not None)
+            groups.setdefault(key, []).append(i)
+        parts = [(idx, self._batch([plans[i] for i in idx], dt)) for (dt, _), idx in groups.items()]
         return BatchResult.merge(parts, len(plans))
 
-    def _batch(self, plans: list[Plan]) -> BatchResult:
-        run = self._run(plans, single=False)
+    def _batch(self, plans: list[Plan], dt: float) -> BatchResult:
+        run = self._run(plans, dt, single=False)
         B = len(plans)
         ends = np.array([p.end_time_s for p in plans])
         T = np.array([p.duration_s for p in plans])
@@ -203,15 +278,69 @@ class MujocoEngine(EngineBase):
         sat = np.array([_saturated_time(run, i, p) for i, p in enumerate(plans)]) / T[:, None]
         return BatchResult(T, motion, total, final, norm, peak_torque, sat, peak_speed)
 
-    def _run(self, plans: list[Plan], single: bool) -> _Run:
-        dt = self.timestep_s
+    def scheme_for(self, plan: Outline) -> str:
+        """The control scheme of ``plan`` (:meth:`control_scheme`), or for an outline the costliest.
+
+        An outline has no command yet: ``cubic`` for a two-inertia drive, else ``mean``.
+        """
+        if isinstance(plan, Plan):
+            return self.control_scheme(plan)
+        if self.control_timing != "auto":
+            return self.control_timing
+        return "mean" if plan.two_inertia is None else "cubic"
+
+    def memory_bytes(
+        self, plans: Sequence[Outline], timestep_s: float, single: bool
+    ) -> tuple[float, int, int]:
+        """(estimated peak memory [bytes], steps, samples) of one rollout call over ``plans``.
+
+        Per case and step: the controls (6 float64 for the paper's drive, 3 for the motors of a
+        two-inertia drive), MuJoCo's full physics state and the sensor readings of the model
+        simulated, and the command's table each case keeps (its channels, :func:`~agrosim.
+        control.command.held_bytes`); the block being sampled and a case's controls while they
+        are built; then the outputs per sample (tests/test_budget.py checks the estimate against
+        ``tracemalloc``).
+        """
+        stride = steps_per_sample(self.sample_period_s, timestep_s)
+        end = max(p.end_time_s for p in plans)
+        nsample = math.floor(end / self.sample_period_s + 1e-9) + 1
+        nstep = (nsample - 1) * stride + 1
+        first = plans[0]
+        scheme = self.scheme_for(first)
+        drive = first.two_inertia
+        m = (
+            mj2.compiled(first.model_file)
+            if drive is not None
+            else _paper_model(first.model_file, scheme == "cubic")
+        )
+        nstate = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        channels = 6 if drive is None else 9
+        B = len(plans)
+        per_step = FLOAT_BYTES * (m.nu + nstate + m.nsensordata) + held_bytes(channels, "held")
+        building = sampling_bytes(6 * nstep + 1) + nstep * held_bytes(channels, scheme)
+        per_sample = SAMPLE_OUT_BYTES + (DRIVE_SAMPLE_BYTES if drive is not None else 0)
+        outputs = nsample * (per_sample if single else B * BATCH_SAMPLE_BYTES)
+        return B * nstep * per_step + max(building, outputs), nstep, nsample
+
+    def _check_memory(self, plans: Sequence[Outline], dt: float, single: bool) -> int:
+        need, nstep, nsample = self.memory_bytes(plans, dt, single)
+        B = len(plans)
+        check_memory(
+            need,
+            f"MuJoCo on {B} case{'s' if B != 1 else ''} ({nstep:,} steps of {dt:.4g} s"
+            f"{' each' if B != 1 else ''}, {nsample:,} samples)",
+        )
+        return nstep
+
+    def _run(self, plans: list[Plan], dt: float, single: bool) -> _Run:
+        nstep = self._check_memory(plans, dt, single)
         stride = steps_per_sample(self.sample_period_s, dt)
         ends = np.array([p.end_time_s for p in plans])
         t_samples = sample_times(float(ends.max()), self.sample_period_s)
         nsample = t_samples.size
         # One step more than the samples need: the framepos sensor reads P before each step, so
         # the last sample's P comes from the extra step's sensor reading.
-        nstep = (nsample - 1) * stride + 1
+        assert nstep == (nsample - 1) * stride + 1
         B = len(plans)
         models = []
         controls: np.ndarray | None = None
@@ -245,19 +374,24 @@ class MujocoEngine(EngineBase):
         mujoco.set_mju_user_warning(lambda _msg: None)  # reported below, as one line
         try:
             if single:
-                rollout.rollout(
-                    models, datas, states0, controls, state=state, sensordata=sensordata
+                run_interruptible(
+                    lambda: rollout.rollout(
+                        models, datas, states0, controls, state=state, sensordata=sensordata
+                    )
                 )
             else:
-                self.pool().rollout(
-                    models,
-                    datas,
-                    states0,
-                    controls,
-                    state=state,
-                    sensordata=sensordata,
-                    nstep=nstep,
-                    skip_checks=True,
+                pool = self.pool()
+                run_interruptible(
+                    lambda: pool.rollout(
+                        models,
+                        datas,
+                        states0,
+                        controls,
+                        state=state,
+                        sensordata=sensordata,
+                        nstep=nstep,
+                        skip_checks=True,
+                    )
                 )
         finally:
             mujoco.set_mju_user_warning(previous)
@@ -510,8 +644,7 @@ def _check(
         when = f" at t = {where['t']:.6g} s" if where else ""
         name = sorted(warnings)[0] if warnings else "a non-finite state"
         cause = (
-            "the simulation went unstable: the step is too large for the drives' stiffness and "
-            "damping; reduce --timestep"
+            f"the simulation went unstable with a step of {timestep_s:.4g} s"
             if name in ("mjWARN_BADQACC", "a non-finite state")
             else "the simulation is not trustworthy"
         )
@@ -520,6 +653,6 @@ def _check(
         raise SimulationError("MuJoCo warned during the batch; the results are not trustworthy")
     s = plans[where["case"]].scenario
     raise SimulationError(
-        f"case {where['case']} ({s.name}) went unstable in MuJoCo at t = {where['t']:.6g} s; "
-        "the step is too large for its drives' stiffness and damping"
+        f"{s.name} went unstable in MuJoCo at t = {where['t']:.6g} s with a step of "
+        f"{timestep_s:.4g} s"
     )

@@ -9,6 +9,11 @@ jumps or kinks: the scheme keeps its fourth order there, as it does at the torqu
 switches. Cases may differ in path, speed, drive values and payload; each case stops counting at
 its own end time T + tail. A batch keeps only the maxima, never every time series, so memory
 grows with the batch size, not with the number of batches; a single case keeps its time series.
+
+The step is chosen or checked against each plan's fastest mode (:mod:`agrosim.engines.stepping`,
+:data:`agrosim.choices.RK4_MAX_STEP_RATE`; for a two-inertia drive the motors' modes are among
+them) and the run's memory checked before anything is allocated (:mod:`agrosim.scenario.budget`).
+The kernel runs on ``nthread`` numba threads.
 """
 
 from __future__ import annotations
@@ -18,22 +23,38 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import ClassVar
 
+import numba
 import numpy as np
 from numba.typed import List
 from numpy.typing import NDArray
 
 from agrosim import choices
 from agrosim.choices import Equations
+from agrosim.control.command import sampling_bytes, table_bytes
 from agrosim.engines import kernel, kernel_two_inertia
-from agrosim.engines.base import BatchResult, Case, DriveSeries, EngineBase, SimulationResult
+from agrosim.engines.base import (
+    BatchResult,
+    Case,
+    DriveSeries,
+    EngineBase,
+    SimulationResult,
+    run_interruptible,
+)
 from agrosim.engines.sampling import sample_times, steps_per_sample
+from agrosim.engines.stepping import Step, choose_step
 from agrosim.errors import ScenarioError, SimulationError
 from agrosim.model import ArmParameters
 from agrosim.physics.kinematics import forward
-from agrosim.physics.two_inertia import TwoInertiaDrive, motor_torque
-from agrosim.plan import Plan, as_plan
+from agrosim.physics.two_inertia import STATE_SIZE, TwoInertiaDrive, motor_torque
+from agrosim.plan import Outline, Plan, as_outline, as_plan
+from agrosim.scenario.budget import FLOAT_BYTES, check_memory, check_threads
 
 Array = NDArray[np.float64]
+SAMPLE_OUT_BYTES = 800
+"""Memory per output sample of one case's time series [bytes] (as for MuJoCo)."""
+DRIVE_SAMPLE_BYTES = 1200
+"""More memory per output sample of a two-inertia case's time series [bytes]: its 12 states
+and 3 torques kept by the kernel, the command's 9 channels and the drive report's series."""
 
 
 @dataclass
@@ -43,40 +64,101 @@ class Rk4Engine(EngineBase):
     name: ClassVar[str] = "analytic-rk4"
     equations: Equations = choices.DEFAULT_EQUATIONS
     """``derived`` (verified) or ``printed`` eqs (1)–(3)."""
-    timestep_s: float = choices.RK4_TIMESTEP_S
-    """RK4 step [s]. Halving it changes the Table 1 maxima by 9e-8 relative (measured); the
-    engine agrees with MuJoCo to < 1e-5 relative (tests/test_batch.py)."""
+    timestep_s: float | None = None
+    """RK4 step [s]; ``None``: :data:`~agrosim.choices.RK4_TIMESTEP_S`, refined for a plan whose
+    fastest mode needs it. Halving the default changes the Table 1 maxima by 9e-8 relative
+    (measured); the engine agrees with MuJoCo to < 1e-5 relative (tests/test_batch.py)."""
     sample_period_s: float = choices.SAMPLE_PERIOD_S
     """Spacing of the samples the maxima are taken over [s] — the same grid as the other
     engines', so that their maxima are comparable."""
+    nthread: int | None = None
+    """numba threads of the kernel (default: numba's, one per core)."""
+    check_step: bool = True
+    """Check (or choose) the step against each plan's fastest mode (see
+    :class:`~agrosim.engines.mujoco.MujocoEngine`)."""
 
     def __post_init__(self) -> None:
         choices.EQUATIONS.check(self.equations)
-        steps_per_sample(self.sample_period_s, self.timestep_s)
+        steps_per_sample(self.sample_period_s, self.default_step_s)
+        if self.nthread is not None:
+            check_threads(self.nthread, "kernel threads")
 
-    def describe(self) -> str:  # noqa: D102
-        return f"RK4 (numba), step {self.timestep_s * 1e3:g} ms, {self.equations} equations"
+    @property
+    def default_step_s(self) -> float:
+        """The step given, or the engine's default [s]."""
+        return self.timestep_s if self.timestep_s is not None else choices.RK4_TIMESTEP_S
+
+    def describe(self, timestep_s: float | None = None) -> str:
+        """One line naming the method, its step (``timestep_s``, else the default), equations."""
+        step = timestep_s if timestep_s is not None else self.default_step_s
+        return f"RK4 (numba), step {step * 1e3:.4g} ms, {self.equations} equations"
+
+    def step_for(self, case: Case | Outline) -> Step:
+        """The step this engine takes for ``case`` (:func:`~agrosim.engines.stepping.choose_step`).
+
+        Raises:
+            LimitError: the step given is too large for the plan's fastest mode.
+        """
+        if not self.check_step:
+            return Step(self.default_step_s, self.default_step_s, 0.0, choices.RK4_MAX_STEP_RATE)
+        return choose_step(
+            as_outline(case),
+            self.timestep_s,
+            choices.RK4_TIMESTEP_S,
+            choices.RK4_MAX_STEP_RATE,
+            self.sample_period_s,
+            "the RK4 engine",
+        )
+
+    def check(self, case: Case) -> Step:  # noqa: D102
+        plan = as_plan(case)
+        step = self.step_for(plan)
+        self._check_memory([plan], step.timestep_s, record=True)
+        return step
 
     def simulate(self, case: Case) -> SimulationResult:
         """Simulate one case; returns its time series."""
         plan = as_plan(case)
-        run = self._run([plan], record=True)
-        t = run.t_samples
+        step = self.step_for(plan)
+        run = self._run([plan], step.timestep_s, record=True)
+        return self._result(plan, step, run, 0, run.t_samples.size)
+
+    def simulate_each(self, cases: Sequence[Case]) -> list[SimulationResult]:
+        """Simulate every case at once and return each one's time series (up to its own end).
+
+        The batch in time-series mode: one compiled call over the cores per step size and drive
+        model, like :meth:`simulate_batch`, but keeping every sample (memory grows with cases ×
+        samples).
+        """
+        plans = [as_plan(c) for c in cases]
+        steps = [self.step_for(p) for p in plans]
+        out: list[SimulationResult | None] = [None] * len(plans)
+        for (dt, _), idx in self._groups(plans, steps).items():
+            run = self._run([plans[i] for i in idx], dt, record=True)
+            for j, i in enumerate(idx):
+                n = math.floor(plans[i].end_time_s / self.sample_period_s + 1e-9) + 1
+                out[i] = self._result(plans[i], steps[i], run, j, n)
+        return [r for r in out if r is not None]
+
+    def _result(self, plan: Plan, step: Step, run: _Run, j: int, n: int) -> SimulationResult:
+        """Case ``j`` of ``run`` as a time series over its first ``n`` samples."""
+        t = run.t_samples[:n]
         values = plan.command.values(t)
         settings = {
             "method": "RK4",
-            "timestep_s": self.timestep_s,
+            "timestep_s": step.timestep_s,
+            "timestep_refined": step.refined,
             "equations": self.equations,
             "sample_period_s": self.sample_period_s,
             **plan.drive_settings(),
         }
-        y = run.samples[0]
+        y = run.samples[j, :n]
         q = y[:, 0:3]
         series = None
         drive = plan.two_inertia
         if drive is not None:
-            settings["switches"] = int(run.switches[0])
-            u = run.u_samples[0]
+            settings["switches"] = int(run.switches[j])
+            u = run.u_samples[j, :n]
             series = DriveSeries(
                 y[:, 3:6],
                 y[:, 9:12],
@@ -84,7 +166,7 @@ class Rk4Engine(EngineBase):
                 motor_torque(drive, u),
                 drive.tau_max,
                 drive.speed_max,
-                run.saturated[0],
+                run.saturated[j],
             )
         return SimulationResult(
             self.name,
@@ -99,26 +181,68 @@ class Rk4Engine(EngineBase):
             series,
         )
 
+    @staticmethod
+    def _groups(
+        plans: Sequence[Plan], steps: Sequence[Step]
+    ) -> dict[tuple[float, bool], list[int]]:
+        """Case indices by (step, two-inertia drive): one kernel call each."""
+        groups: dict[tuple[float, bool], list[int]] = {}
+        for i, (p, st) in enumerate(zip(plans, steps, strict=True)):
+            groups.setdefault((st.timestep_s, p.two_inertia is not None), []).append(i)
+        return groups
+
     def simulate_batch(self, cases: Sequence[Case]) -> BatchResult:
-        """Simulate every case at once (one kernel call per drive model); returns the maxima."""
+        """Simulate every case, one kernel call per step size and drive model; the maxima."""
         plans = [as_plan(c) for c in cases]
-        groups: dict[bool, list[int]] = {}
-        for i, p in enumerate(plans):
-            groups.setdefault(p.two_inertia is not None, []).append(i)
+        steps = [self.step_for(p) for p in plans]
         parts = []
-        for idx in groups.values():
+        for (dt, two), idx in self._groups(plans, steps).items():
             group = [plans[i] for i in idx]
-            run = self._run(group, record=False)
+            run = self._run(group, dt, record=False)
             T = np.array([p.duration_s for p in group])
             drive = (
                 (run.peak_torque, run.saturated / T[:, None], run.peak_speed)
-                if group[0].two_inertia is not None
+                if two
                 else (None, None, None)
             )
             parts.append((idx, BatchResult(T, run.motion, run.total, run.final, run.norm, *drive)))
         return BatchResult.merge(parts, len(plans))
 
-    def _run(self, plans: list[Plan], record: bool) -> _Run:
+    def memory_bytes(
+        self, plans: Sequence[Outline], timestep_s: float, record: bool
+    ) -> tuple[float, int, int]:
+        """(estimated peak memory [bytes], steps, samples) of one kernel call over ``plans``.
+
+        Per case and step: the step table the kernel reads, which each case keeps
+        (:func:`~agrosim.control.command.table_bytes`: 6 channels for the paper's drive, 9 for a
+        two-inertia drive); the table being built (twice that, and the block being sampled); the
+        commanded P and, for a time series, the samples (tests/test_budget.py checks the estimate
+        against ``tracemalloc``).
+        """
+        stride = steps_per_sample(self.sample_period_s, timestep_s)
+        end = max(p.end_time_s for p in plans)
+        nsample = math.floor(end / self.sample_period_s + 1e-9) + 1
+        nstep = (nsample - 1) * stride
+        B = len(plans)
+        two = any(p.two_inertia is not None for p in plans)
+        per_step = table_bytes(9 if two else 6)
+        per_case = nstep * per_step + nsample * 3 * FLOAT_BYTES
+        building = 2 * nstep * per_step + sampling_bytes(2 * nstep + 1)
+        per_sample = SAMPLE_OUT_BYTES + (DRIVE_SAMPLE_BYTES if two else 0)
+        outputs = nsample * per_sample if record else 0
+        return B * per_case + max(building, outputs), nstep, nsample
+
+    def _check_memory(self, plans: Sequence[Outline], dt: float, record: bool) -> int:
+        need, nstep, nsample = self.memory_bytes(plans, dt, record)
+        B = len(plans)
+        check_memory(
+            need,
+            f"the RK4 engine on {B} case{'s' if B != 1 else ''} ({nstep:,} steps of {dt:.4g} s"
+            f"{' each' if B != 1 else ''}, {nsample:,} samples)",
+        )
+        return nstep
+
+    def _run(self, plans: list[Plan], dt: float, record: bool) -> _Run:
         B = len(plans)
         two = plans[0].two_inertia is not None
         if self.equations == "printed" and (two or any(p.scenario.payload_kg for p in plans)):
@@ -126,10 +250,11 @@ class Rk4Engine(EngineBase):
                 "the printed equations (1)-(3) assume the paper's links and drive; use the "
                 "derived equations with a payload or a two-inertia drive"
             )
-        dt = self.timestep_s
+        nstep = self._check_memory(plans, dt, record)
         stride = steps_per_sample(self.sample_period_s, dt)
         ends = np.array([p.end_time_s for p in plans])
         t_samples = sample_times(float(ends.max()), self.sample_period_s)
+        assert nstep == (t_samples.size - 1) * stride
         tables = []
         for plan in plans:
             # Each case's command up to its own end only (the kernel stops there): in a batch of
@@ -149,6 +274,13 @@ class Rk4Engine(EngineBase):
         norm = np.zeros(B)
         diverged = np.empty(B)
         ns = t_samples.size
+        nthread = self.nthread
+        sample_period = self.sample_period_s
+
+        def threads() -> None:
+            if nthread is not None:
+                numba.set_num_threads(nthread)  # per calling thread
+
         if not two:
             params = np.array(
                 [
@@ -158,27 +290,37 @@ class Rk4Engine(EngineBase):
             )
             q0 = np.array([p.q0 for p in plans])
             q_samples = np.zeros((B, ns, 3)) if record else np.zeros((1, 1, 3))
-            kernel.integrate(
-                params, q0, lengths, table, node_step, p_cmd, self.sample_period_s, stride,
-                self.equations == "printed", motion, total, final, norm, diverged, record,
-                q_samples,
-            )  # fmt: skip
+            printed = self.equations == "printed"
+
+            def paper() -> None:
+                threads()
+                kernel.integrate(
+                    params, q0, lengths, table, node_step, p_cmd, sample_period, stride,
+                    printed, motion, total, final, norm, diverged, record, q_samples,
+                )  # fmt: skip
+
+            run_interruptible(paper)
+            self._raise(plans, diverged, dt)
             samples = np.concatenate([q_samples, np.zeros_like(q_samples)], axis=-1)
             empty = np.zeros((B, 3))
-            self._raise(plans, diverged, dt)
             return _Run(t_samples, motion, total, final, norm, samples, empty, empty, empty,
                         empty, np.zeros(B, dtype=np.int64))  # fmt: skip
         params = np.array([two_inertia_parameters(p) for p in plans])
         y0 = np.array([p.state0 for p in plans])
         peak_torque, saturated, peak_speed = np.zeros((B, 3)), np.zeros((B, 3)), np.zeros((B, 3))
         switches = np.zeros(B, dtype=np.int64)
-        y_samples = np.zeros((B, ns, 12)) if record else np.zeros((1, 1, 12))
+        y_samples = np.zeros((B, ns, STATE_SIZE)) if record else np.zeros((1, 1, STATE_SIZE))
         u_samples = np.zeros((B, ns, 3)) if record else np.zeros((1, 1, 3))
-        kernel_two_inertia.integrate(
-            params, y0, starts, lengths, table, node_step, p_cmd, self.sample_period_s,
-            stride, choices.RK4_SUBSTEPS_MAX, motion, total, final, norm, diverged, peak_torque,
-            saturated, peak_speed, switches, record, y_samples, u_samples,
-        )  # fmt: skip
+
+        def two_inertia() -> None:
+            threads()
+            kernel_two_inertia.integrate(
+                params, y0, starts, lengths, table, node_step, p_cmd, sample_period, stride,
+                choices.RK4_SUBSTEPS_MAX, motion, total, final, norm, diverged, peak_torque,
+                saturated, peak_speed, switches, record, y_samples, u_samples,
+            )  # fmt: skip
+
+        run_interruptible(two_inertia)
         self._raise(plans, diverged, dt)
         return _Run(t_samples, motion, total, final, norm, y_samples, u_samples, peak_torque,
                     saturated, peak_speed, switches)  # fmt: skip
@@ -192,12 +334,12 @@ class Rk4Engine(EngineBase):
         name = plans[i].scenario.name
         if diverged[i] == kernel_two_inertia.CHATTER:
             raise SimulationError(
-                f"case {i} ({name}): the torque clip switched more than "
-                f"{choices.RK4_SUBSTEPS_MAX} times in one step (it chatters)"
+                f"{name}: the torque clip switched more than {choices.RK4_SUBSTEPS_MAX} times "
+                "in one step of the RK4 engine (it chatters)"
             )
         raise SimulationError(
-            f"case {i} ({name}) diverged at t = {diverged[i]:.6g} s: the RK4 step {dt:g} s is "
-            "too large for its drives' stiffness and damping"
+            f"{name} diverged in the RK4 engine at t = {diverged[i]:.6g} s with a step of "
+            f"{dt:.4g} s"
         )
 
 

@@ -276,7 +276,7 @@ def real_drive_section(summary: dict[str, Any], folder: Path) -> Report:
     }
     rep.paragraph(
         "Every remedy figure above is physics up to the batched engine's own error, estimated by "
-        "doubling its step (Richardson; the scheme is fourth-order at the profile's breakpoints "
+        "halving its step (Richardson; the scheme is fourth-order at the profile's breakpoints "
         "and the clip's switches): at most "
         f"{num['paper_drive']['max_m']:.2g} m over the paper drive's {num['paper_drive']['cells']} "
         f"figures and {num['real_drive']['max_m']:.2g} m over the real drive's "
@@ -308,7 +308,7 @@ def readme_block(summary: dict[str, Any]) -> str:
     return (
         f"{table}\n\n"
         f"The gap to the paper's drive on variant III shrinks like 1/K_p — {limit}. Numerics "
-        f"(step doubling) is at most {num['paper_drive']['max_m']:.2g} m of any paper-drive "
+        f"(step halving) is at most {num['paper_drive']['max_m']:.2g} m of any paper-drive "
         f"figure and {num['real_drive']['max_m']:.2g} m of any real-drive one; the rest is "
         "physics."
     )

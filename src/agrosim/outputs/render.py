@@ -13,14 +13,44 @@ import itertools
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from agrosim.engines.base import SimulationResult
 from agrosim.errors import AgrosimError
-from agrosim.plan import Plan
+
+if TYPE_CHECKING:
+    from agrosim.engines.base import SimulationResult
+    from agrosim.plan import Plan
+
+SAMPLE_BYTES = 1200
+"""Memory per sample of the run for the drawn angles and trace [bytes] (IK and FK of each)."""
+FRAME_BUFFERS = 8
+"""Full frames alive at once while one is drawn, overlaid and encoded."""
+
+
+def memory_bytes(settings: RenderSettings, end_time_s: float, sample_period_s: float) -> float:
+    """Estimated memory of drawing a run of ``end_time_s`` [bytes], besides its simulation.
+
+    The GIF keeps every ``fps // 10``-th frame at half size until it is written; a few full
+    frames are alive at any time; the drawn angles and trace take a few hundred bytes a sample.
+    """
+    frames = int(np.floor(end_time_s * settings.fps + 1e-9)) + 1
+    kept = -(-frames // max(1, settings.fps // 10))
+    gif = kept * (settings.width // 2) * (settings.height // 2) * 3
+    full = FRAME_BUFFERS * settings.width * settings.height * 4
+    return gif + full + (end_time_s / sample_period_s + 1) * SAMPLE_BYTES
+
+
+def frame_count(settings: RenderSettings, end_time_s: float) -> int:
+    """Frames of a render of a run of ``end_time_s`` [s], both ends included."""
+    return int(np.floor(end_time_s * settings.fps + 1e-9)) + 1
+
+
+class _Abort(BaseException):
+    """Thrown into the encoder so that it kills ffmpeg at once instead of letting it finish."""
+
 
 LINE_RGBA = np.array([0.1, 0.85, 0.2, 1.0], dtype=np.float32)
 """Colour of the commanded line (bright green)."""
@@ -57,20 +87,40 @@ class RenderSettings:
             raise AgrosimError(f"magnify = {self.magnify!r} is not allowed; it must be ≥ 1")
 
 
-def _camera():
+def _camera(commanded: NDArray[np.float64] | None = None):
+    """The free camera: on Table 1's workspace, or framing a longer commanded path and the arm."""
     import mujoco
 
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
     cam.lookat[:] = (0.15, 0.55, 0.75)  # the middle of Table 1's workspace
     cam.distance, cam.azimuth, cam.elevation = 3.6, -125.0, -18.0
+    if commanded is not None and len(commanded) > 2:
+        # The path's points, the base and the highest the elbow can be (2 m up): all in view.
+        pts = np.vstack([commanded, [[0.0, 0.0, 0.0], [0.0, 0.0, 2.0]]])
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        cam.lookat[:] = 0.5 * (lo + hi)
+        cam.distance = 1.4 * float(np.linalg.norm(hi - lo)) + 0.8
     return cam
 
 
 def shown_angles(plan: Plan, r: SimulationResult, magnify: float) -> NDArray[np.float64]:
-    """Joint angles to draw: the IK reference plus ``magnify`` × the drives' deflection [rad]."""
-    _, q_ref, _, _ = r.scenario.reference(plan.nominal, r.t)
+    """Joint angles to draw: the reference plus ``magnify`` × the drives' deflection [rad]."""
+    _, q_ref, _, _ = plan.reference.at(plan.nominal, r.t)
     return q_ref + magnify * (r.q - q_ref)
+
+
+def commanded_polyline(plan: Plan, r: SimulationResult) -> NDArray[np.float64]:
+    """The commanded path of P as a polyline (≤ :data:`MAX_TRACE_SEGMENTS` + 1 points) [m].
+
+    A straight line is its two ends; any other reference (a pick cycle) is sampled.
+    """
+    from agrosim.scenario.path import Reference
+
+    if isinstance(plan.reference, Reference):
+        return np.array([plan.path.start_m, plan.path.end_m], dtype=float)
+    idx = np.unique(np.linspace(0, r.t.size - 1, MAX_TRACE_SEGMENTS + 1).astype(int))
+    return r.p_cmd[idx]
 
 
 def scene_model(plan: Plan) -> Any:
@@ -108,19 +158,21 @@ def frames(
     q_show = shown_angles(plan, r, settings.magnify)
     p_show = forward(arm, q_show)
     dist_mm = 1e3 * np.linalg.norm(r.error, axis=1)
-    start, end = np.asarray(r.scenario.start_m), np.asarray(r.scenario.end_m)
-    n_frames = int(np.floor(r.t[-1] * settings.fps + 1e-9)) + 1
-    cam = _camera()
+    commanded = commanded_polyline(plan, r)
+    n_frames = frame_count(settings, float(r.t[-1]))
+    dt = r.t[1] - r.t[0] if r.t.size > 1 else 1.0  # a run shorter than one sample has one frame
+    cam = _camera(commanded)
     font = _font(max(12, settings.height // 30))
     with mujoco.Renderer(m, settings.height, settings.width, max_geom=2000) as renderer:
         for f in range(n_frames):
-            i = min(round(f / settings.fps / (r.t[1] - r.t[0])), r.t.size - 1)
+            i = min(round(f / settings.fps / dt), r.t.size - 1)
             d.qpos[:] = q_show[i]
             mujoco.mj_kinematics(m, d)  # frames of the bodies: all the renderer needs
             renderer.update_scene(d, cam)
             scn = renderer.scene
             if settings.draw_path:
-                add_segment(scn, start, end, 0.012, LINE_RGBA)
+                for a, b in itertools.pairwise(commanded):
+                    add_segment(scn, a, b, 0.012, LINE_RGBA)
                 idx = np.unique(np.linspace(0, i, min(i, MAX_TRACE_SEGMENTS) + 1).astype(int))
                 for a, b in itertools.pairwise(idx):
                     add_segment(scn, p_show[a], p_show[b], 0.008, TRACE_RGBA)
@@ -185,17 +237,24 @@ def render_run(plan: Plan, r: SimulationResult, out: Path, settings: RenderSetti
     )
     writer.send(None)  # start the encoder
     gif, keep = [], max(1, settings.fps // 10)
-    n = int(np.floor(r.t[-1] * settings.fps + 1e-9)) + 1
-    key = {0: "start", n // 2: "middle", n - 1: "end"}
+    n = frame_count(settings, float(r.t[-1]))
+    key: dict[int, list[str]] = {}
+    for f, name in ((0, "start"), (n // 2, "middle"), (n - 1, "end")):
+        key.setdefault(f, []).append(name)  # one frame may be several (a run of one or two)
     try:
         for f, img in enumerate(frames(plan, r, settings)):
             writer.send(img)
             if f % keep == 0:
                 gif.append(Image.fromarray(img).resize((settings.width // 2, settings.height // 2)))
-            if f in key:
-                Image.fromarray(img).save(out / f"frame_{key[f]}.png")
-    finally:
-        writer.close()
+            for name in key.get(f, []):
+                Image.fromarray(img).save(out / f"frame_{name}.png")
+    except BaseException:  # an error or an interrupt: no video, and no ffmpeg left running
+        try:
+            writer.throw(_Abort)
+        except (_Abort, StopIteration):
+            pass
+        raise
+    writer.close()
     gif[0].save(
         out / "render.gif",
         save_all=True,

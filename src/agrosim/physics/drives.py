@@ -20,14 +20,16 @@ Every drive model follows :class:`Drive`; a plan carries one (:class:`PaperDrive
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
-import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from agrosim.choices import DAMPER, DamperReading
 from agrosim.model import DAMPERS, JOINTS, SPRINGS, ArmParameters
+
+if TYPE_CHECKING:  # imported where used: a plan of the paper's drive needs no MuJoCo
+    import mujoco
 
 Array = NDArray[np.float64]
 Triple = tuple[float, float, float]
@@ -158,6 +160,8 @@ def configure_mujoco(
         damper: ``relative`` (velocity actuator kv = c, no joint damping) or ``absolute``
             (joint damping = c, velocity actuator gain 0).
     """
+    import mujoco
+
     DAMPER.check(damper)
     k = np.broadcast_to(np.asarray(stiffness, dtype=float), (3,))
     c = np.broadcast_to(np.asarray(damping, dtype=float), (3,))

@@ -178,9 +178,9 @@ class TwoInertiaDrive:
         """The largest |λ| of B λ² + (K_d + c_t) λ + (K_p + k) = 0 over the joints [1/s].
 
         The rotor's own modes with its link held: for stiff motor loops (B → 0, K_p → ∞) the
-        fastest of the linearised arm, so they bound a fixed integration step (RK4 is stable up
-        to |λ h| ≈ 2.785 on the real axis). An estimate: the coupled arm's fastest mode is a
-        little faster (the preset at variant III's start: 185/s against 172/s).
+        fastest of the linearised arm. An estimate, per joint and without the links: the coupled
+        arm's fastest mode is a little faster (the preset at variant III's start: 185/s against
+        172/s); the engines choose their step on the coupled one (:attr:`agrosim.plan.Plan.modes`).
         """
         B, C, K = self.B, self.kd + self.c_t, self.kp + self.k
         disc = C * C - 4 * B * K
@@ -203,22 +203,19 @@ class TwoInertiaDrive:
             f"{_fmt(self.motor_kp_nm_per_rad)} N·m/rad, τ_max {_fmt(self.torque_limit_nm)} N·m"
         )
 
-    def linearisation(self, arm: ArmParameters, q_cmd: ArrayLike) -> tuple[Array, Array, Array]:
+    def linearisation(
+        self, arm: ArmParameters, q_cmd: ArrayLike, feedback_gain: float = 0.0
+    ) -> tuple[Array, Array, Array]:
         """(M6, C6, K6) of the arm and drives linearised at rest, in (δq, δθ), command held.
 
-        Delegates to ``agrosim.physics.modes.two_inertia_matrices`` (the modal map, written
-        beside the paper drive's :func:`~agrosim.physics.modes.paper_drive_matrices`), which
-        returns (q*, θ*, M6, C6, K6).
-
-        Raises:
-            NotImplementedError: that function is not part of this version of agrosim.
+        :func:`agrosim.physics.modes.two_inertia_matrices` (beside the paper drive's
+        :func:`~agrosim.physics.modes.paper_drive_matrices`) at the rest of ``q_cmd`` [rad], with
+        link-side feedback of gain ``feedback_gain`` [1].
         """
-        from agrosim.physics import modes
+        from agrosim.physics.modes import two_inertia_matrices  # it imports this module
 
-        matrices = getattr(modes, "two_inertia_matrices", None)
-        if matrices is None:
-            raise NotImplementedError("the two-inertia drive's modes are not in this version")
-        _, _, M, C, K = matrices(arm, q_cmd, self.B, self.k, self.c_t, self.c_b, self.kp, self.kd)
+        values = (self.B, self.k, self.c_t, self.c_b, self.kp, self.kd, feedback_gain)
+        _, _, M, C, K = two_inertia_matrices(arm, q_cmd, *values)
         return M, C, K
 
 

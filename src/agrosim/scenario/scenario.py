@@ -24,6 +24,8 @@ from agrosim.choices import (
     DEFAULT_DAMPER,
     DEFAULT_INITIAL,
     DEFAULT_PROFILE,
+    DEFAULT_SHAPER,
+    DEFAULT_SHAPER_POSE,
     TABLE1_END_M,
     TABLE1_START_M,
     TABLE1_VARIANTS,
@@ -32,6 +34,8 @@ from agrosim.choices import (
     DamperReading,
     InitialState,
     ProfileName,
+    ShaperName,
+    ShaperPose,
 )
 from agrosim.errors import ScenarioError
 from agrosim.model import ArmParameters
@@ -77,7 +81,14 @@ class Scenario:
     initial: InitialState = DEFAULT_INITIAL
     """Initial state: at rest in static equilibrium under gravity, or undeflected (θ = θ_cmd)."""
     compensation: CompensationName = DEFAULT_COMPENSATION
-    """Drive command shaping (:mod:`agrosim.control.compensation`)."""
+    """Drive command shaping (:mod:`agrosim.control.compensation`). The shorthand
+    ``shaped[:KIND]`` / ``COMP+shaped[:KIND]`` (:func:`agrosim.choices.split_compensation`) is
+    accepted and stored as ``compensation`` and ``shaper``."""
+    shaper: ShaperName = DEFAULT_SHAPER
+    """Input shaper of the path's time law (:mod:`agrosim.control.shaping`), designed on the
+    controller's model; it combines with any compensation."""
+    shaper_pose: ShaperPose = DEFAULT_SHAPER_POSE
+    """The pose whose modes the shaper is designed for (the segment's end by default)."""
     controller_mass_scale: float = 1.0
     """The controller's link masses and inertias relative to the true ones (model error) [1]."""
     controller_stiffness_scale: float = 1.0
@@ -88,6 +99,15 @@ class Scenario:
     """Label used in reports."""
 
     def __post_init__(self) -> None:
+        comp, kind = choices.split_compensation(self.compensation)
+        if kind is not None:
+            if self.shaper not in (DEFAULT_SHAPER, kind):
+                raise ScenarioError(
+                    f"compensation = {self.compensation!r} and shaper = {self.shaper!r} name "
+                    "two shapers; give one"
+                )
+            object.__setattr__(self, "compensation", comp)
+            object.__setattr__(self, "shaper", kind)
         object.__setattr__(self, "start_m", _point("start", self.start_m))
         object.__setattr__(self, "end_m", _point("end", self.end_m))
         for label, value, unit, allow_none, allow_zero in [
@@ -147,8 +167,29 @@ class Scenario:
         return choices.DEFAULT_DRIVE if self.drive is None else self.drive.model
 
     @property
+    def two_inertia_plant(self) -> TwoInertiaDrive | None:
+        """The two-inertia drive simulated (``None`` for the paper's drive).
+
+        ``drive`` with its k and c_t overridden by this scenario's stiffness and damping values
+        when given.
+        """
+        if self.drive is None:
+            return None
+        changes: dict[str, float] = {}
+        if self.stiffness_nm_per_rad is not None:
+            changes["stiffness_nm_per_rad"] = float(self.stiffness_nm_per_rad)
+        if self.damping_nms_per_rad is not None:
+            changes["transmission_damping_nms_per_rad"] = float(self.damping_nms_per_rad)
+        return self.drive.with_values(**changes) if changes else self.drive
+
+    @property
+    def compensation_label(self) -> str:
+        """Compensation and shaper in one word, e.g. ``feedforward+shaped:zvd``."""
+        return choices.compensation_label(self.compensation, self.shaper)
+
+    @property
     def path(self) -> LinePath:
-        """The commanded straight line with its speed profile."""
+        """The commanded straight line with its (unshaped) speed profile."""
         return LinePath.with_limits(
             self.start_m,
             self.end_m,
@@ -160,17 +201,21 @@ class Scenario:
 
     @property
     def motion(self) -> Reference:
-        """The commanded motion: the path, and the joints following it by IK."""
+        """The commanded motion before any shaping: the path, the joints following it by IK.
+
+        A plan's reference (:attr:`agrosim.plan.Plan.reference`) is this motion, its time law
+        shaped when :attr:`shaper` names a shaper.
+        """
         return Reference(self.path, self.branch)
 
     @property
     def duration_s(self) -> float:
-        """Motion time T [s]."""
+        """Motion time T [s] of the unshaped path (a plan's adds its shaper's delay)."""
         return self.path.duration_s
 
     @property
     def end_time_s(self) -> float:
-        """End of the simulated interval, T + tail [s]."""
+        """End of the simulated interval of the unshaped path, T + tail [s]."""
         return self.duration_s + self.tail_s
 
     def drive_parameters(
@@ -231,9 +276,12 @@ def _point(name: str, value: Any) -> tuple[float, float, float]:
     return (float(arr[0]), float(arr[1]), float(arr[2]))
 
 
-def variant(name: str, **overrides: Any) -> Scenario:
-    """Table 1's variant ``I``, ``II`` or ``III`` as a :class:`Scenario`, fields overridable."""
-    if name not in TABLE1_VARIANTS:
+def variant(name: str, /, **overrides: Any) -> Scenario:
+    """Table 1's variant ``I``, ``II`` or ``III`` as a :class:`Scenario`, fields overridable.
+
+    Every field may be overridden, ``name`` (the label, default the variant's) too.
+    """
+    if not isinstance(name, str) or name not in TABLE1_VARIANTS:
         raise ScenarioError(f"variant {name!r} is unknown; use one of {', '.join(TABLE1_VARIANTS)}")
     vmax, amax = TABLE1_VARIANTS[name]
     return Scenario(**{"vmax_mps": vmax, "amax_mps2": amax, "name": name, **overrides})

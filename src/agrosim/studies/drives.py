@@ -33,9 +33,6 @@ from agrosim.scenario.files import resolve_drive
 
 ENGINE = "analytic-rk4"
 """The engine of these studies."""
-STEPS_PER_FASTEST_MODE = 1.0
-"""The limit study's RK4 step is this over the fastest rotor eigenvalue |λ| (RK4 is stable up
-to 2.785/|λ|), rounded down to a divisor of the sample period."""
 SATURATING_TORQUE_LIMIT_NM = (200.0, 250.0, 60.0)
 """A torque limit that clips on variant III (the preset's unclipped peaks are 320 / 320 / 96 N·m)
 and still holds the arm at rest (static needs ≤ 70.4 / 16.7 N·m at joints 2 / 3)."""
@@ -46,12 +43,6 @@ def preset(name: str = choices.REAL_DRIVE_PRESET) -> TwoInertiaDrive:
     drive = resolve_drive(name)
     assert drive is not None
     return drive
-
-
-def _step(drive: TwoInertiaDrive) -> float:
-    sample = choices.SAMPLE_PERIOD_S
-    h = min(choices.RK4_TIMESTEP_S, STEPS_PER_FASTEST_MODE / drive.fastest_rotor_rate_per_s)
-    return sample / int(np.ceil(sample / h))
 
 
 LIMIT_TAIL_S = 0.1
@@ -69,9 +60,10 @@ def limit_study(
 
     B0 and K_p0 are joint 1's of ``base`` (default the preset); k and c the arm file's (the
     paper's), read as c_t = 0, c_b = c (``absolute``) or c_t = c, c_b = 0 (``relative``). The
-    two-inertia drive runs on the batched engine with a step small enough for its stiffest loop
-    (``TwoInertiaDrive.fastest_rotor_rate_per_s``), the paper's at the engine's default step (both
-    agree with the adaptive engine to < 1e-9 m on this path).
+    two-inertia drive runs on the batched engine at the step the engine chooses for its fastest
+    mode, links and motors together (:attr:`agrosim.plan.Plan.modes`, refined from the default
+    as the loop stiffens), the paper's at the engine's default step (both agree with the adaptive
+    engine to < 1e-9 m on this path).
     """
     arm = load_parameters(model)
     base = base or preset()
@@ -82,8 +74,10 @@ def limit_study(
         paper = get(ENGINE).simulate(build_plan(case, model))
         for s in scales:
             drive = paper_limit_drive(arm, reading, float(s), b0, kp0)
-            h = _step(drive)
-            two = get(ENGINE, timestep_s=h).simulate(build_plan(replace(case, drive=drive), model))
+            engine = get(ENGINE)
+            plan = build_plan(replace(case, drive=drive), model)
+            h = engine.step_for(plan).timestep_s  # type: ignore[attr-defined]
+            two = engine.simulate(plan)
             gap = float(np.max(np.abs(two.error - paper.error)))
             rows.append(
                 {
@@ -159,15 +153,17 @@ def feedforward_under_saturation(
 
 
 def numerics(
-    table: list[dict[str, Any]], doubled: list[dict[str, Any]], key: str = "max_norm_error_m"
+    table: list[dict[str, Any]], halved: list[dict[str, Any]], key: str = "max_norm_error_m"
 ) -> dict[str, float]:
-    """The batched engine's error on a table of figures, estimated by doubling its step.
+    """The batched engine's error on a table of figures, estimated by halving its step.
 
-    RK4's error at h is ≈ 1/15 of the change from h to 2h (Richardson extrapolation; the
-    scheme is fourth-order at the profile's breakpoints and the clip's switches too, tests).
+    RK4's error at h is ≈ 16/15 of the change from h to h/2 (Richardson extrapolation: the
+    error C h⁴ falls by 15/16 of itself; the scheme is fourth-order at the profile's breakpoints
+    and the clip's switches too, tests). Halving, not doubling: the default step is already the
+    largest the engine accepts for the paper's arm (:data:`agrosim.choices.RK4_MAX_STEP_RATE`).
 
     Returns:
         {"max_m": the largest estimate over the cells [m], "cells": how many}.
     """
-    est = [abs(a[key] - b[key]) / 15 for a, b in zip(table, doubled, strict=True)]
+    est = [abs(a[key] - b[key]) * 16 / 15 for a, b in zip(table, halved, strict=True)]
     return {"max_m": float(max(est)), "cells": len(est)}

@@ -2,10 +2,12 @@
 
 Runs the three Table 1 variants on MuJoCo and the analytic model, the Pinocchio audit, the
 factorial over the open modelling choices and a fit of the drives, judges each of the paper's
-claims, measures the compensations beyond the paper (robustness and the speed–accuracy
-frontier), and answers them again for a real drive — a two-inertia drive with its torque and
-speed limits — beside the paper's ideal one, with the paper's drive shown as its limit.
-:mod:`agrosim.outputs.reproduction_report` writes the report from the result.
+claims (the ring after braking fitted by damped sinusoids, beside the linearised modes),
+measures the compensations beyond the paper (robustness and the speed–accuracy frontier) and
+input shaping (:mod:`agrosim.studies.shaping`), and answers them again for a real drive — a
+two-inertia drive with its torque and speed limits — beside the paper's ideal one, with the
+paper's drive shown as its limit. :mod:`agrosim.outputs.reproduction_report` writes the report
+from the result.
 """
 
 from __future__ import annotations
@@ -20,11 +22,11 @@ from agrosim import choices
 from agrosim.choices import (
     DEFAULT_COMPENSATION,
     FRONTIER_MODEL_ERROR,
+    MODELLING_CHOICES,
     PAPER_MAX_DZ_M,
     REAL_DRIVE_PROFILE,
     REPRODUCTION_TOLERANCE,
     RK4_TIMESTEP_S,
-    CompensationName,
 )
 from agrosim.engines import get
 from agrosim.engines.base import SimulationResult
@@ -34,9 +36,20 @@ from agrosim.plan import build_plan
 from agrosim.scenario import TABLE1_VARIANTS, variant
 from agrosim.studies import drives as real
 from agrosim.studies.audit import audit_report
-from agrosim.studies.claims import Claim, judge_claims
-from agrosim.studies.factorial import ChoiceResult, choice_study, fit_drives
+from agrosim.studies.claims import Claim, braking_ring, judge_claims
+from agrosim.studies.factorial import (
+    QUANTITIES,
+    ChoiceEffect,
+    ChoiceResult,
+    choice_effects,
+    choice_study,
+    fit_drives,
+    maxima_of,
+)
+from agrosim.studies.ringing import Ring, ring_summary
 from agrosim.studies.robustness import Frontier, frontier, robustness
+from agrosim.studies.shaping import ShapingStudy, shaping_study
+from agrosim.studies.valley import PoseModes, Valley, fit_modes, fit_valley
 
 STAGES = (
     "variants on MuJoCo and the analytic model",
@@ -45,6 +58,7 @@ STAGES = (
     "fitting k and c to the published maxima",
     "checking the claims",
     "compensations: robustness and speed–accuracy frontier",
+    "input shaping: theory, schedule, robustness, combination",
     "real drive: remedies, frontier and the paper's drive as its limit",
 )
 """The study's stages, in order (the progress display names them)."""
@@ -56,18 +70,28 @@ class Reproduction:
 
     arm: ArmParameters
     """The model file's arm (its drive values are the paper's k and c)."""
-    compensation: CompensationName
-    """The drive command shaping of the Table 1 runs (the paper's setup is ``none``)."""
+    compensation: str
+    """The drive command shaping of the Table 1 runs, compensation and shaper in one word
+    (:func:`agrosim.choices.compensation_label`; the paper's setup is ``none``)."""
     runs_mujoco: dict[str, SimulationResult]
     runs_analytic: dict[str, SimulationResult]
     audit: dict[str, Any]
     choices: list[ChoiceResult]
     """The factorial, closest to the paper first."""
     fit: ChoiceResult
+    valley: Valley
+    """The fit's misfit over k and c/k: how tightly the published maxima pin each down."""
+    modes_fit: tuple[PoseModes, PoseModes]
+    """Linearised modes at the path's start and end with the fitted k and c."""
+    modes_paper: tuple[PoseModes, PoseModes]
+    """The same with the printed k and c."""
     claims: list[Claim]
     robustness: list[dict[str, Any]]
     frontier: Frontier
     frontier_model_error: Frontier
+    ring: Ring
+    """Variant III's ring after braking (MuJoCo run), fitted, beside the linearised modes."""
+    shaping: ShapingStudy
     real_drive: RealDrive
     elapsed_s: float
 
@@ -117,8 +141,100 @@ class Reproduction:
             "joint_speed_limit_vmax_mps": self.frontier.joint_speed_limit_mps,
             "frontier_reasons": _reasons(self.frontier),
             "real_drive": self.real_drive.summary(),
+            **self.identifiability_summary(),
+            **self.ringing(),
+            "shaping": self.shaping.summary(),
             "elapsed_s": self.elapsed_s,
         }
+
+    @property
+    def effects(self) -> list[ChoiceEffect]:
+        """Each open choice's effect on the maxima, from the factorial."""
+        return choice_effects(self.choices)
+
+    def identifiability_summary(self) -> dict[str, Any]:
+        """What the factorial, the fit and the joint-speed check do and do not pin down."""
+        speed = self.frontier.joint_speed
+        by_key = {tuple(sorted(c.choice.items())): c for c in self.choices}
+        effects = []
+        for e in self.effects:
+            default = {c.name: c.default for c in MODELLING_CHOICES}
+            switched = by_key[tuple(sorted({**default, e.choice: e.value}.items()))]
+            base = by_key[tuple(sorted(default.items()))]
+            effects.append(
+                {
+                    "choice": e.choice,
+                    "value": e.value,
+                    "default": default[e.choice],
+                    "maxima_m": _per_variant(maxima_of(switched)),
+                    "default_maxima_m": _per_variant(maxima_of(base)),
+                    "change_m": _per_variant(e.change_m),
+                    "largest_m": e.largest_m,
+                    "largest_at": list(e.largest_at),
+                    "largest_any_m": e.largest_any_m,
+                    "worst_rel": switched.worst_rel,
+                    "default_worst_rel": base.worst_rel,
+                }
+            )
+        damper = self.choices[0].choice["damper"]
+        leading = next(
+            (i for i, c in enumerate(self.choices) if c.choice["damper"] != damper),
+            len(self.choices),
+        )
+        three_way = self.audit["three_way"]
+        return {
+            "factorial": {
+                "combinations": len(self.choices),
+                "leading_with_best_damper": leading,
+                "best_worst_rel": self.best.worst_rel,
+            },
+            "choice_effects": effects,
+            "paper_drives": {
+                "stiffness_nm_per_rad": float(self.arm.stiffness_nm_per_rad[0]),
+                "damping_nms_per_rad": float(self.arm.damping_nms_per_rad[0]),
+            },
+            "fit_valley": self.valley.summary(),
+            "fit_modes": [m.summary() for m in self.modes_fit],
+            "paper_modes": [m.summary() for m in self.modes_paper],
+            "joint_speed_threshold": None
+            if speed is None
+            else {
+                "below_mps": speed.below_mps,
+                "above_mps": speed.above_mps,
+                "joint": speed.excess.joint,
+                "time_s": speed.excess.time_s,
+                "speed_rad_s": speed.excess.speed_rad_s,
+            },
+            "audit": {
+                "three_way_samples": three_way["samples"],
+                "three_way_max_rel": max(
+                    p["max_rel"] for n, p in three_way["pairs"].items() if "_vs_pinocchio_" in n
+                ),
+                "consequence": self.audit["consequence"],
+            },
+        }
+
+    def ringing(self) -> dict[str, Any]:
+        """Variant III's ring after braking: the dominant and second fitted modes, and all."""
+        main, second = self.ring.by_amplitude[:2]
+        return {
+            "ringing_hz": main.frequency_hz,
+            "ringing_damping_ratio": main.zeta,
+            "ringing_second_hz": second.frequency_hz,
+            "ringing_second_damping_ratio": second.zeta,
+            "ringing_modes": ring_summary(self.ring.fit),
+            "ringing_linear_modes": [
+                {"f_n_hz": m.f_n_hz, "f_d_hz": m.f_d_hz, "zeta": m.zeta} for m in self.ring.linear
+            ],
+        }
+
+
+def _per_variant(rows: Any) -> dict[str, dict[str, float]]:
+    """{variant: {x, y, z, norm: value}} from rows per variant of the four maxima."""
+    return {
+        v: {q: float(x) for q, x in zip(QUANTITIES, row, strict=True)}
+        for v, row in zip(TABLE1_VARIANTS, rows, strict=True)
+    }
 
 
 def _limits(f: Frontier) -> dict[str, float | None]:
@@ -151,7 +267,7 @@ class RealDrive:
     feedforward: list[dict[str, Any]]
     """The nominal feedforward with the drive's limit and a clipping one."""
     numerics: dict[str, dict[str, float]]
-    """The batched engine's error on each remedies table, by step doubling."""
+    """The batched engine's error on each remedies table, by step halving."""
     elapsed_s: float
     """What this part of the study cost [s]."""
 
@@ -183,8 +299,8 @@ def real_drive_study(
     t0 = time.perf_counter()
     profile = REAL_DRIVE_PROFILE
     robust = robustness(model=model, drive=drive, profile=profile)
-    doubled = robustness(model=model, drive=drive, profile=profile, timestep_s=2 * RK4_TIMESTEP_S)
-    paper_doubled = robustness(model=model, timestep_s=2 * RK4_TIMESTEP_S)
+    halved = robustness(model=model, drive=drive, profile=profile, timestep_s=RK4_TIMESTEP_S / 2)
+    paper_halved = robustness(model=model, timestep_s=RK4_TIMESTEP_S / 2)
     paper_same = robustness("relative", model=model, profile=profile, perturbations=("nominal",))
     return RealDrive(
         drive,
@@ -203,8 +319,8 @@ def real_drive_study(
         real.limit_study(model=model, base=drive),
         real.feedforward_under_saturation(drive, model=model),
         {
-            "real_drive": real.numerics(robust, doubled),
-            "paper_drive": real.numerics(paper_robust, paper_doubled),
+            "real_drive": real.numerics(robust, halved),
+            "paper_drive": real.numerics(paper_robust, paper_halved),
         },
         time.perf_counter() - t0,
     )
@@ -212,15 +328,17 @@ def real_drive_study(
 
 def run_reproduction(
     model: str | Path | None = None,
-    compensation: CompensationName = DEFAULT_COMPENSATION,
+    compensation: str = DEFAULT_COMPENSATION,
     stage: Callable[[str], None] | None = None,
     drive: TwoInertiaDrive | None = None,
 ) -> Reproduction:
     """Run the whole study on the arm of ``model``; ``stage(name)`` is told as each stage starts.
 
-    ``compensation`` shapes the drive command of the three Table 1 runs and ``drive`` (``None``:
-    the paper's) drives them; the factorial always uses the paper's setup. The real-drive part
-    uses ``drive``, or the shipped preset when it is the paper's.
+    ``compensation`` (a compensation, or its shorthand ``shaped[:KIND]``,
+    :func:`agrosim.choices.split_compensation`) shapes the drive command of the three Table 1
+    runs and ``drive`` (``None``: the paper's) drives them; the factorial always uses the
+    paper's setup. The real-drive part uses ``drive``, or the shipped preset when it is the
+    paper's.
     """
     t_start = time.perf_counter()
     tell = stage or (lambda _name: None)
@@ -238,9 +356,16 @@ def run_reproduction(
     factorial = choice_study(model)
     tell(STAGES[3])
     fit = fit_drives(model, {**factorial[0].choice, "equations": "derived"})
+    valley = fit_valley(model, fit)
     tell(STAGES[4])
-    arm = build_plan(variant("I"), model).nominal
-    claims = judge_claims(arm, runs_mj)
+    plan_i = build_plan(variant("I"), model)
+    arm = plan_i.nominal
+    k_fit, c_fit = (float(fit.choice[n]) for n in ("stiffness_nm_per_rad", "damping_nms_per_rad"))
+    modes_fit = fit_modes(arm, plan_i.scenario, k_fit, c_fit)
+    k0, c0 = float(arm.stiffness_nm_per_rad[0]), float(arm.damping_nms_per_rad[0])
+    modes_paper = fit_modes(arm, plan_i.scenario, k0, c0)
+    ring = braking_ring(arm, runs_mj["III"])
+    claims = judge_claims(arm, runs_mj, ring)
     tell(STAGES[5])
     robust = robustness(model=model)
     front = frontier(model=model)
@@ -248,19 +373,26 @@ def run_reproduction(
         compensations=("feedforward", "feedback"), perturbation=FRONTIER_MODEL_ERROR, model=model
     )
     tell(STAGES[6])
+    shaping = shaping_study(model)
+    tell(STAGES[7])
     real_part = real_drive_study(drive or real.preset(), model, robust)
     return Reproduction(
         arm,
-        compensation,
+        runs_mj["I"].scenario.compensation_label,
         runs_mj,
         runs_an,
         audit,
         factorial,
         fit,
+        valley,
+        modes_fit,
+        modes_paper,
         claims,
         robust,
         front,
         front_err,
+        ring,
+        shaping,
         real_part,
         time.perf_counter() - t_start,
     )
