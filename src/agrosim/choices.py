@@ -358,6 +358,9 @@ RING_MODES = 3
 shoulder mode, the joint-1 swing and the elbow mode)."""
 MODES_ALONG_SAMPLES = 11
 """Poses along a path at which ``agrosim modes --path`` linearises the arm."""
+MODES_ALONG_MAX_SAMPLES = 10_000
+"""Most poses ``agrosim modes --path --samples`` takes: a few seconds of eigenvalue problems
+and a few MB of ``modes.json`` (what a path's modes can need; more only fills memory)."""
 MODAL_MAP_STEP_M = 0.05
 """Grid spacing of the workspace map of the lowest natural frequency [m]."""
 
@@ -376,6 +379,10 @@ CYCLE_LIMITS_PROFILE: ProfileName = "sine"
 finite (the trapezoid's acceleration jumps, so its jerk is unbounded)."""
 CYCLE_LIMITS_SAMPLES = 4001
 """Samples per smooth piece of that path at which its joint acceleration and jerk are taken."""
+RUCKIG_LIMIT_RANGE = (1e-2, 1e6)
+"""Joint limits (speed, acceleration, jerk; rad and s) within which Ruckig times this arm's
+moves: far outside, its solver's floating-point steps fail or a move outlasts its duration
+limit, and the error says so with this range."""
 CYCLE_JERK_STEP_S = 1e-6
 """Step of the central difference of θ̈ that gives that path's joint jerk [s]."""
 CYCLE_TAIL_S = 0.01

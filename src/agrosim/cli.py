@@ -210,6 +210,11 @@ def _positive_int(value: str) -> int:
         raise argparse.ArgumentTypeError(f"{value!r} is not a whole number") from None
     if n < 2:
         raise argparse.ArgumentTypeError(f"{n} is too few; give at least 2")
+    if n > choices.MODES_ALONG_MAX_SAMPLES:
+        raise argparse.ArgumentTypeError(
+            f"{n:,} poses is too many; give at most {choices.MODES_ALONG_MAX_SAMPLES:,} (a "
+            "quadratic eigenvalue problem and a row of modes.json each)"
+        )
     return n
 
 
@@ -871,6 +876,14 @@ def cmd_cycle(a: argparse.Namespace) -> int:
 
         # MuJoCo fixes its OpenGL backend when first imported, which has not happened yet.
         os.environ["MUJOCO_GL"] = choose_backend()
+    from agrosim.errors import WorkspaceError
+    from agrosim.model import load_parameters
+    from agrosim.model.files import resolve
+
+    try:  # every point and line against the arm now, naming the file
+        task.check(load_parameters(resolve(a.model)))
+    except WorkspaceError as exc:
+        raise WorkspaceError(f"task file {a.task!r}: {exc}") from None
     with _output(a) as out:
         assert out is not None
         return _cycle(a, task, render, out.path)
@@ -1183,9 +1196,19 @@ def _advice(exc: LimitError, a: argparse.Namespace) -> str:
     from agrosim.scenario.budget import format_bytes
 
     need = f" {format_bytes(1.25 * exc.value).replace(' ', '')}" if exc.value else ""
-    chunk = "use a smaller --chunk-size, " if "chunk" in str(exc) else ""
+    if a.command == "cycle":
+        return (
+            "make the task's motions shorter (dwell_s, fewer fruits) or its [limits] less "
+            f"tight, or raise --max-memory (e.g. --max-memory{need})"
+        )
+    text = str(exc)
+    one_case = "chunk of 1 case " in text
+    chunk = "use a smaller --chunk-size, " if "chunk" in text and not one_case else ""
     step = "a larger --timestep, " if getattr(a, "timestep", None) else ""
-    shorter = "make the run shorter (--tail, --vmax, --amax), " if a.command != "sweep" else ""
+    if a.command != "sweep" or one_case:
+        shorter = "make the run shorter (--tail, --vmax, --amax), "
+    else:
+        shorter = "sweep fewer values, " if "a sweep of" in text else ""
     return f"{chunk}{step}{shorter}or raise --max-memory (e.g. --max-memory{need})"
 
 

@@ -33,7 +33,7 @@ from agrosim.physics.drives import drive_torque
 from agrosim.physics.dynamics import terms
 from agrosim.physics.kinematics import forward
 from agrosim.plan import Outline, as_plan
-from agrosim.scenario.budget import check_memory, check_steps
+from agrosim.scenario.budget import check_memory, check_steps, format_count
 
 SAMPLE_OUT_BYTES = 1000
 """Memory per output sample [bytes]: the result's arrays, the command and P sampled there, the
@@ -90,7 +90,7 @@ class AnalyticEngine(EngineBase):
         check_memory(
             self.memory_bytes(plan),
             f"the adaptive analytic engine on {s.name} "
-            f"({plan.end_time_s / self.sample_period_s + 1:,.0f} samples)",
+            f"({format_count(plan.end_time_s / self.sample_period_s + 1)} samples)",
         )
 
     def simulate(self, case: Case) -> SimulationResult:

@@ -45,7 +45,13 @@ from agrosim.errors import SimulationError
 from agrosim.model import ArmParameters, compiled
 from agrosim.physics.drives import configure_mujoco
 from agrosim.plan import Outline, Plan, as_outline, as_plan
-from agrosim.scenario.budget import FLOAT_BYTES, available_cores, check_memory, check_threads
+from agrosim.scenario.budget import (
+    FLOAT_BYTES,
+    available_cores,
+    check_memory,
+    check_threads,
+    format_count,
+)
 
 SAMPLE_OUT_BYTES = 800
 """Memory per output sample of one case's time series [bytes]: the result's 13 float64, the
@@ -234,8 +240,9 @@ class MujocoEngine(EngineBase):
         B = len(plans)
         check_memory(
             need,
-            f"MuJoCo on {B} case{'s' if B != 1 else ''} ({nstep:,} steps of {dt:.4g} s"
-            f"{' each' if B != 1 else ''}, {nsample:,} samples)",
+            f"MuJoCo on {B} case{'s' if B != 1 else ''} ({format_count(nstep)} steps of "
+            f"{dt:.4g} s"
+            f"{' each' if B != 1 else ''}, {format_count(nsample)} samples)",
         )
         return nstep
 

@@ -40,7 +40,7 @@ from agrosim.errors import ScenarioError, SimulationError
 from agrosim.model import ArmParameters
 from agrosim.physics.kinematics import forward
 from agrosim.plan import Outline, Plan, as_outline, as_plan
-from agrosim.scenario.budget import FLOAT_BYTES, check_memory, check_threads
+from agrosim.scenario.budget import FLOAT_BYTES, check_memory, check_threads, format_count
 
 Array = NDArray[np.float64]
 SAMPLE_OUT_BYTES = 800
@@ -193,8 +193,9 @@ class Rk4Engine(EngineBase):
         B = len(plans)
         check_memory(
             need,
-            f"the RK4 engine on {B} case{'s' if B != 1 else ''} ({nstep:,} steps of {dt:.4g} s"
-            f"{' each' if B != 1 else ''}, {nsample:,} samples)",
+            f"the RK4 engine on {B} case{'s' if B != 1 else ''} ({format_count(nstep)} steps of "
+            f"{dt:.4g} s"
+            f"{' each' if B != 1 else ''}, {format_count(nsample)} samples)",
         )
         return nstep
 

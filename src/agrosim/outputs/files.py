@@ -11,11 +11,12 @@ What a folder ``--out DIR`` holds:
 
 A folder that holds anything else (files no manifest lists) is refused before any work, unless
 ``force``: then the run is written beside those files, which agrosim never deletes (a file of the
-same name as one of the run's is replaced). Files are staged in a hidden folder inside DIR itself,
-so only DIR must be writable (its parent may be read-only: a mount point, ``--out .``), and moved
-into place by renames while signals are held off. A lock file ``DIR/.agrosim-lock`` keeps a second
-run out of DIR while one is writing it; it is removed when the run ends. Entries named
-``.agrosim-*`` are agrosim's own; staging left behind by a killed run is removed by the next run.
+same name as one of the run's is not replaced either: the run fails with DIR as it was). Files
+are staged in a hidden folder inside DIR itself, so only DIR must be writable (its parent may be
+read-only: a mount point, ``--out .``), and moved into place by renames while signals are held
+off. A lock file ``DIR/.agrosim-lock`` keeps a second run out of DIR while one is writing it; it
+is removed when the run ends. Entries named ``.agrosim-*`` are agrosim's own; staging left
+behind by a killed run is removed by the next run.
 """
 
 from __future__ import annotations
@@ -128,9 +129,29 @@ def check_output_dir(out: str | Path, force: bool = False) -> Path:
     if str(out).strip() == "":
         raise OutputError("the output folder '' is empty; give a folder (new or existing)")
     out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise OutputError(f"output path {str(out)!r} is a file; give a folder (new or existing)")
-    probe = out if out.is_dir() else out.resolve().parent
+    try:
+        if out.is_symlink() and not out.exists():
+            out.resolve(strict=True)  # a loop raises RuntimeError (OSError ELOOP on 3.13)
+            raise OutputError(
+                f"output folder {str(out)!r} is a symbolic link to nothing; give a folder "
+                "(new or existing)"
+            )
+        if out.exists() and not out.is_dir():
+            raise OutputError(
+                f"output path {str(out)!r} is a file; give a folder (new or existing)"
+            )
+        probe = out if out.is_dir() else out.resolve().parent
+    except FileNotFoundError:  # the link's target is missing
+        raise OutputError(
+            f"output folder {str(out)!r} is a symbolic link to nothing; give a folder "
+            "(new or existing)"
+        ) from None
+    except (RuntimeError, OSError) as exc:  # a loop of symbolic links, a name too long
+        loop = isinstance(exc, RuntimeError) or getattr(exc, "errno", None) == errno.ELOOP
+        why = "a loop of symbolic links" if loop else getattr(exc, "strerror", None) or str(exc)
+        raise OutputError(
+            f"output folder {str(out)!r} cannot be used ({why}); give a folder (new or existing)"
+        ) from None
     while not probe.exists():
         probe = probe.parent
     try:  # the only reliable test (root ignores permission bits; some file systems refuse all)
@@ -236,6 +257,17 @@ class OutputFolder:
         new = sorted(tmp.iterdir())
         names = [item.name for item in new]
         old = _manifest_files(self.path) or []
+        theirs = [
+            n
+            for n in names
+            if n not in old and ((self.path / n).exists() or (self.path / n).is_symlink())
+        ]
+        if theirs:  # --force writes beside what is not agrosim's, never over it
+            raise OutputError(
+                f"output folder {str(self.path)!r} holds {', '.join(theirs)}, which no agrosim "
+                "run wrote, where this run would write its own; nothing was written: move "
+                f"{'it' if len(theirs) == 1 else 'them'} or choose another folder"
+            )
         with signals_held_off():
             trash = Path(tempfile.mkdtemp(prefix=f"{REPLACED}{os.getpid()}-", dir=self.path))
             _staged.add(trash)

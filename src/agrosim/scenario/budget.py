@@ -133,6 +133,11 @@ def limits(memory_bytes: int | None = None, adaptive_steps: int | None = None) -
         _override.update(saved)
 
 
+def format_count(n: float) -> str:
+    """A count for a message: ``12,345`` up to a billion, ``1.23e+15`` beyond."""
+    return f"{n:,.0f}" if n < 1e9 else f"{n:.3g}"
+
+
 def check_memory(need_bytes: float, what: str) -> None:
     """Refuse (before allocating) a run estimated to need more memory than the limit.
 

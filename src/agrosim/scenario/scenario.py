@@ -208,8 +208,13 @@ def _in(unit: str) -> str:
 
 
 def _point(name: str, value: Any) -> tuple[float, float, float]:
+    items = value.tolist() if isinstance(value, np.ndarray) else value
+    if not isinstance(items, (list, tuple)) or not all(
+        isinstance(x, (int, float)) and not isinstance(x, bool) for x in items
+    ):  # not True for 1.0, nor "0.3" for 0.3
+        raise ScenarioError(f"{name} = {value!r} must be 3 numbers x y z in m")
     try:
-        arr = np.asarray(value, dtype=float)
+        arr = np.asarray(items, dtype=float)
     except (TypeError, ValueError):
         raise ScenarioError(f"{name} = {value!r} must be 3 numbers x y z in m") from None
     if arr.shape != (3,):

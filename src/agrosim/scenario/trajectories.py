@@ -18,16 +18,22 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from agrosim import choices
 from agrosim.errors import ScenarioError
 
 Array = NDArray[np.float64]
 Triple = tuple[float, float, float]
 KNOT_MERGE_S = 1e-12
 """Phase boundaries of different degrees of freedom closer than this are one knot [s]."""
+
+
+def _fmt(v: Any) -> str:
+    return "(" + ", ".join(f"{float(x):.4g}" for x in np.ravel(v)) + ")"
 
 
 def per_joint(name: str, value: float | Sequence[float], unit: str) -> Triple:
@@ -244,7 +250,14 @@ def ruckig_pieces(
     Raises:
         ScenarioError: Ruckig finds no motion (a target state outside the limits).
     """
-    from ruckig import DurationDiscretization, InputParameter, Result, Ruckig, Trajectory
+    from ruckig import (
+        DurationDiscretization,
+        InputParameter,
+        Result,
+        Ruckig,
+        RuckigError,
+        Trajectory,
+    )
 
     x0, v0, a0 = (np.atleast_1d(np.asarray(s, dtype=float)) for s in start)
     x1, v1, a1 = (np.atleast_1d(np.asarray(s, dtype=float)) for s in target)
@@ -269,7 +282,20 @@ def ruckig_pieces(
         otg = Ruckig(d, float(period_s))
     else:
         otg = Ruckig(d)
-    result = otg.calculate(inp, traj)
+    try:
+        result = otg.calculate(inp, traj)
+    except (RuckigError, ValueError) as exc:  # a result code the binding lacks: ValueError
+        why = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        if "-101" in why:
+            why = "the motion would take longer than Ruckig can time (ErrorTrajectoryDuration)"
+        elif len(why) > 120:
+            why = why[:117] + "…"
+        raise ScenarioError(
+            f"no jerk-limited motion from {_fmt(x0)} to {_fmt(x1)} within the limits (speed "
+            f"{_fmt(inp.max_velocity)}, acceleration {_fmt(inp.max_acceleration)}, jerk "
+            f"{_fmt(inp.max_jerk)}): {why}; use limits this arm can reach, within about "
+            f"{choices.RUCKIG_LIMIT_RANGE[0]:g} … {choices.RUCKIG_LIMIT_RANGE[1]:g} in their units"
+        ) from None
     if result not in (Result.Working, Result.Finished):
         raise ScenarioError(
             f"no jerk-limited motion from {x0.tolist()} to {x1.tolist()} (target velocity "

@@ -17,13 +17,13 @@ import contextlib
 import itertools
 import math
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import MISSING, dataclass, fields
 from pathlib import Path
 from typing import Any
 
 from agrosim import choices
 from agrosim.choices import COMPENSATION, DAMPER, ENGINE, SHAPER
-from agrosim.errors import ScenarioError, SimulationError
+from agrosim.errors import LimitError, ScenarioError, SimulationError, WorkspaceError
 from agrosim.scenario import TABLE1_END_M, TABLE1_START_M, Scenario, read_toml
 from agrosim.scenario.budget import Limits, check_memory, current, limits
 
@@ -250,6 +250,11 @@ class SweepGrid:
 GRID_KEYS = {f.name for f in fields(SweepGrid)}
 
 
+def _required(f: Any) -> bool:
+    """Whether the grid field ``f`` has no default (the file must give it)."""
+    return f.default is MISSING and f.default_factory is MISSING
+
+
 def load_grid(path: str | Path) -> SweepGrid:
     """Read a :class:`SweepGrid` from TOML; lists for swept values, scalars for fixed ones.
 
@@ -267,11 +272,20 @@ def load_grid(path: str | Path) -> SweepGrid:
         v = data.get(key)
         if isinstance(v, list) and v and not isinstance(v[0], list):
             data[key] = [v]  # one point
+    missing = [f.name for f in fields(SweepGrid) if f.name not in data and _required(f)]
+    if missing:
+        raise ScenarioError(
+            f"grid file {str(path)!r}: {', '.join(missing)} is missing; give the swept values "
+            "as a list (e.g. vmax_mps = [1.0, 2.0], max speeds of P [m/s])"
+        )
     try:
         grid = SweepGrid(**data)
+        check_grid_size(grid)  # before building the cases: a huge grid is refused at once
         grid.cases()  # every case's values checked now, with the file's name
         return grid
-    except ScenarioError as exc:
+    except LimitError:
+        raise
+    except (ScenarioError, WorkspaceError) as exc:
         raise ScenarioError(f"grid file {str(path)!r}: {exc}") from None
 
 
