@@ -168,12 +168,33 @@ def test_a_broken_model_file_fails_before_any_stage_of_reproduce(tmp_path):
 
 @pytest.mark.parametrize(
     ("gl", "needle"),
-    [("bogus", "MUJOCO_GL = 'bogus' is not an OpenGL backend"), ("disable", "is not an OpenGL")],
+    [
+        ("bogus", "MUJOCO_GL = 'bogus' is not a value MuJoCo accepts"),
+        ("disable", "is not an OpenGL"),
+    ],
 )
 def test_bogus_mujoco_gl(tmp_path, gl, needle):
     r = run("render", "--variant", "I", "--out", str(tmp_path / "r"), MUJOCO_GL=gl)
     assert_one_line_error(r, needle)
     assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["simulate", "--variant", "I"],
+        ["modes", "--pose", "0.3", "1.2", "1.0"],
+        ["validate", "--out", "{out}"],
+        ["sweep", "--vmax", "1", "--amax-ratio", "5", "--out", "{out}"],
+    ],
+    ids=["simulate", "modes", "validate", "sweep"],
+)
+def test_a_mujoco_gl_mujoco_refuses_is_one_line_on_every_command(tmp_path, args):
+    out = str(tmp_path / "o")
+    r = run(*(a.format(out=out) for a in args), MUJOCO_GL="bogus")
+    assert_one_line_error(r, "MUJOCO_GL = 'bogus' is not a value MuJoCo accepts")
+    assert r.stdout == ""
+    assert not (tmp_path / "o").exists()
 
 
 def test_a_gl_backend_that_needs_a_missing_display(tmp_path):

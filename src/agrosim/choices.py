@@ -132,6 +132,10 @@ GlBackend = Literal["egl", "osmesa", "glfw"]
 display (EGL through Mesa without a GPU); GLFW needs one."""
 DEFAULT_GL_BACKENDS: tuple[GlBackend, ...] = ("egl", "osmesa")
 """Backends tried in order when ``MUJOCO_GL`` is not set (the ones that need no display)."""
+MUJOCO_GL_VALUES = ("egl", "osmesa", "glfw", "glx", "enable", "enabled", "on", "true", "1")
+MUJOCO_GL_OFF = ("disable", "disabled", "off", "false", "0")
+"""The values of ``MUJOCO_GL`` MuJoCo's Python bindings accept on Linux (they refuse any other
+when imported, ``mujoco/rendering/classic/gl_context.py``), and those that turn rendering off."""
 GL_BACKEND = Choice(
     "MUJOCO_GL",
     get_args(GlBackend),

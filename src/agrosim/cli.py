@@ -1180,6 +1180,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _check_mujoco_gl() -> None:
+    """A ``MUJOCO_GL`` that importing MuJoCo would refuse, as one line before any import."""
+    given = os.environ.get("MUJOCO_GL", "")
+    value = given.lower().strip()
+    if value and value not in (*choices.MUJOCO_GL_VALUES, *choices.MUJOCO_GL_OFF):
+        raise AgrosimError(
+            f"MUJOCO_GL = {given!r} is not a value MuJoCo accepts; unset it, or set one of "
+            f"{', '.join(choices.MUJOCO_GL_VALUES[:3])} (or {choices.MUJOCO_GL_OFF[0]} where "
+            "nothing renders)"
+        )
+
+
 def _advice(exc: LimitError, a: argparse.Namespace) -> str:
     """What to change, in this command's flags, for a run refused by a limit."""
     if exc.setting == "timestep":
@@ -1240,6 +1252,7 @@ def _main(argv: Sequence[str] | None) -> int:
         out = getattr(a, "out", None)
         a.out_existed = bool(out and out.strip() and Path(out).exists())
         budget.current()  # a bad $AGROSIM_MAX_MEMORY or $AGROSIM_MAX_STEPS too
+        _check_mujoco_gl()
         with budget.limits(a.max_memory, a.max_steps):
             return int(a.func(a))
     except LimitError as exc:
