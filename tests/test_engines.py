@@ -119,3 +119,30 @@ def test_runs_start_at_rest_in_equilibrium_and_sag():
 def test_undeflected_start_has_no_initial_error():
     r = engines.get("mujoco").simulate(variant("III", initial="undeflected"))
     np.testing.assert_allclose(r.error[0], 0, atol=1e-15)
+
+
+SOLVER_AGREEMENT_M = 1e-9
+"""Compiled against scipy's DOP853, pointwise on P: both at rtol 1e-10, and the largest gap
+measured over both dampers, both equation sets and the three variants is 1.0e-10 m (10× margin);
+a wrong stage coefficient or a right-hand-side term off costs micrometres."""
+
+
+@pytest.mark.parametrize(
+    ("name", "overrides", "equations"),
+    [
+        ("III", {"damper": "absolute"}, "printed"),
+        ("II", {"damper": "relative"}, "derived"),
+        ("III", {"compensation": "feedforward", "payload_kg": 0.5}, "derived"),
+        ("I", {"profile": "sine", "initial": "undeflected"}, "derived"),
+    ],
+    ids=["III-absolute-printed", "II-relative", "III-feedforward-payload", "I-sine-undeflected"],
+)
+def test_compiled_dop853_matches_scipys(name, overrides, equations):
+    s = variant(name, **overrides)
+    compiled = engines.get("analytic", equations=equations).simulate(s)
+    reference = engines.get("analytic", equations=equations, solver="scipy").simulate(s)
+    assert compiled.settings["solver"] == "compiled" and reference.settings["solver"] == "scipy"
+    np.testing.assert_array_equal(compiled.t, reference.t)
+    gap = np.abs(compiled.p - reference.p).max()
+    assert gap < SOLVER_AGREEMENT_M, f"the solvers differ by {gap:.3g} m"
+    assert np.abs(reference.error).max() > 1e-4  # the arm deflects: the comparison is not void

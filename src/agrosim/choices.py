@@ -59,6 +59,7 @@ model-inversion feedforward, feedforward plus link-side feedback."""
 Integrator = Literal["RK4", "implicitfast", "Euler", "implicit"]
 """MuJoCo integrator."""
 EngineName = Literal["mujoco", "analytic", "analytic-rk4"]
+AdaptiveSolver = Literal["compiled", "scipy"]
 """``mujoco``: MuJoCo stepping the MJCF model; ``analytic``: the analytic model with an
 adaptive-step solver; ``analytic-rk4``: the analytic model, fixed-step RK4, compiled, batched."""
 ControlTiming = Literal["midpoint", "start"]
@@ -79,6 +80,7 @@ DEFAULT_EQUATIONS: Equations = "derived"
 DEFAULT_COMPENSATION: CompensationName = "none"
 DEFAULT_INTEGRATOR: Integrator = "RK4"
 DEFAULT_ENGINE: EngineName = "mujoco"
+DEFAULT_ADAPTIVE_SOLVER: AdaptiveSolver = "compiled"
 DEFAULT_CONTROL_TIMING: ControlTiming = "midpoint"
 DEFAULT_SHAPER: ShaperName = "none"
 DEFAULT_SHAPER_POSE: ShaperPose = "end"
@@ -120,6 +122,12 @@ COMPENSATION = Choice(
 )
 INTEGRATOR = Choice("integrator", get_args(Integrator), DEFAULT_INTEGRATOR, "MuJoCo integrator")
 ENGINE = Choice("engine", get_args(EngineName), DEFAULT_ENGINE, "simulation engine")
+ADAPTIVE_SOLVER = Choice(
+    "solver",
+    get_args(AdaptiveSolver),
+    DEFAULT_ADAPTIVE_SOLVER,
+    "DOP853 of the adaptive analytic engine: compiled with numba, or scipy's (its cross-check)",
+)
 CONTROL_TIMING = Choice(
     "control_timing",
     get_args(ControlTiming),

@@ -5,6 +5,12 @@ the plan's, evaluated at the integrator's own times (no held controls), and the 
 split at the command's breakpoints, where the commanded acceleration jumps, so that the adaptive
 high-order method (DOP853) never steps across a discontinuity.
 
+Two implementations of the same method and step control: ``compiled`` (the default,
+:mod:`agrosim.engines.kernel_dop853`: the batched engine's compiled right-hand side under a
+numba DOP853, landing on every output sample) and ``scipy`` (``solve_ivp``'s DOP853 on the
+right-hand side of :mod:`agrosim.physics`, in Python, about 50 times slower). Each checks the
+other (``tests/test_engines.py``); both are independent of MuJoCo.
+
 An adaptive solver on a stiff arm takes about one step per radian of its fastest mode
 (:data:`agrosim.choices.ADAPTIVE_RADIANS_PER_STEP`): before integrating, the steps are predicted
 from the plan's fastest mode and the run is refused above the step limit, as it is above the
@@ -14,17 +20,18 @@ memory limit (:mod:`agrosim.scenario.budget`).
 from __future__ import annotations
 
 import itertools
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
 import scipy
+from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 from scipy.interpolate import PPoly
 
 from agrosim import choices
-from agrosim.choices import Equations
+from agrosim.choices import AdaptiveSolver, Equations
 from agrosim.control.command import INTERPOLANT_BYTES, INTERPOLATION_STEP_S
 from agrosim.engines.base import BatchResult, Case, EngineBase, SimulationResult
 from agrosim.engines.sampling import sample_times
@@ -32,8 +39,15 @@ from agrosim.errors import ScenarioError, SimulationError
 from agrosim.physics.drives import drive_torque
 from agrosim.physics.dynamics import terms
 from agrosim.physics.kinematics import forward
-from agrosim.plan import Outline, as_plan
+from agrosim.plan import Outline, Plan, as_plan
 from agrosim.scenario.budget import check_memory, check_steps, format_count
+
+Array = NDArray[np.float64]
+PieceOut = tuple[Array, int]
+"""The states at a piece's output times (n, 6), and the right-hand-side evaluations taken."""
+Piece = Callable[[float, float, Array, Array, PPoly], PieceOut]
+"""Integrates one smooth piece: (start [s], end [s], state at the start, output times, the
+piece's command interpolant) → :data:`PieceOut`."""
 
 SAMPLE_OUT_BYTES = 1000
 """Memory per output sample [bytes]: the result's arrays, the command and P sampled there, the
@@ -42,7 +56,7 @@ solver's output at the sample and the summary's temporaries."""
 
 @dataclass
 class AnalyticEngine(EngineBase):
-    """The analytic model under scipy's DOP853 (adaptive step, tight tolerances)."""
+    """The analytic model under DOP853 (adaptive step, tight tolerances), compiled or scipy's."""
 
     name: ClassVar[str] = "analytic"
     equations: Equations = choices.DEFAULT_EQUATIONS
@@ -53,12 +67,15 @@ class AnalyticEngine(EngineBase):
     """Relative tolerance of the integrator."""
     atol: float = choices.ANALYTIC_ATOL
     """Absolute tolerance of the integrator [rad], [rad/s]."""
+    solver: AdaptiveSolver = choices.DEFAULT_ADAPTIVE_SOLVER
+    """``compiled`` (numba) or ``scipy`` (``solve_ivp``): the same DOP853."""
 
     def __post_init__(self) -> None:
         choices.EQUATIONS.check(self.equations)
+        choices.ADAPTIVE_SOLVER.check(self.solver)
 
     def describe(self) -> str:  # noqa: D102
-        return f"DOP853, {self.equations} equations"
+        return f"DOP853 ({self.solver}), {self.equations} equations"
 
     def simulate_batch(self, cases: Sequence[Case]) -> BatchResult:
         """Every case one after the other (this engine is the reference, not the fast one)."""
@@ -98,7 +115,7 @@ class AnalyticEngine(EngineBase):
         plan = as_plan(case)
         s = plan.scenario
         self.check(plan)
-        arm, k, c = plan.arm, plan.stiffness_nm_per_rad, plan.damping_nms_per_rad
+        arm = plan.arm
         if self.equations == "printed" and s.payload_kg:
             raise ScenarioError(
                 "the printed equations (1)-(3) assume the paper's links; use the derived "
@@ -108,44 +125,28 @@ class AnalyticEngine(EngineBase):
         p_cmd = plan.p_cmd(t_out)
         drive = plan.command
         q_cmd, _ = drive.sample(t_out)
-        command: PPoly | None = None  # the current piece's interpolant (set per segment below)
-        equations = self.equations
-
-        def rhs(t: float, y: np.ndarray) -> np.ndarray:
-            q, qd = y[:3], y[3:]
-            qc, qdc = np.split(command(t), 2)  # type: ignore[misc]
-            tau = drive_torque(q, qd, qc, qdc, k, c, s.damper)
-            M, h, G = terms(arm, q, qd, equations)
-            return np.concatenate([qd, np.linalg.solve(M, tau - h - G)])
-
         y = np.concatenate([plan.q0, np.zeros(3)])
         edges = [0.0, *[b for b in drive.breakpoints_s if b < plan.end_time_s], plan.end_time_s]
         q_out = np.empty_like(q_cmd)
         q_out[0] = plan.q0
+        piece = self._compiled_piece(plan) if self.solver == "compiled" else self._scipy_piece(plan)
         nfev = 0
         for lo, hi in itertools.pairwise(edges):
             if hi <= lo:
                 continue
             sel = np.flatnonzero((t_out > lo) & (t_out < hi - 1e-12))
             t_eval = np.append(t_out[sel], hi)  # the segment's end carries the state on
-            command = drive.segment_interpolant(lo, hi)
-            sol = solve_ivp(
-                rhs, (lo, hi), y, method="DOP853", t_eval=t_eval, rtol=self.rtol, atol=self.atol
-            )
-            if not sol.success:
-                raise SimulationError(
-                    f"the analytic integration failed between t = {lo:.6g} s and "
-                    f"{hi:.6g} s: {sol.message}"
-                )
-            nfev += sol.nfev
-            q_out[sel] = sol.y[:3, :-1].T
-            y = sol.y[:, -1].copy()
+            ys, n = piece(lo, hi, y, t_eval, drive.segment_interpolant(lo, hi))
+            nfev += n
+            q_out[sel] = ys[:-1, :3]
+            y = ys[-1].copy()
             at_end = np.flatnonzero(np.abs(t_out - hi) <= 1e-12)
             q_out[at_end] = y[:3]
         if not np.all(np.isfinite(q_out)):
             raise SimulationError("the analytic integration diverged (non-finite state)")
         settings = {
             "method": "DOP853",
+            "solver": self.solver,
             "rtol": self.rtol,
             "atol": self.atol,
             "equations": self.equations,
@@ -157,3 +158,76 @@ class AnalyticEngine(EngineBase):
         return SimulationResult(
             self.name, s, plan.duration_s, t_out, p_cmd, forward(arm, q_out), q_cmd, q_out, settings
         )
+
+    def _scipy_piece(self, plan: Plan) -> Piece:
+        """One piece under ``solve_ivp``'s DOP853, the right-hand side in Python."""
+        s, arm = plan.scenario, plan.arm
+        k, c = plan.stiffness_nm_per_rad, plan.damping_nms_per_rad
+        equations = self.equations
+
+        def piece(lo: float, hi: float, y0: Array, t_eval: Array, command: PPoly) -> PieceOut:
+            def rhs(t: float, y: Array) -> Array:
+                q, qd = y[:3], y[3:]
+                qc, qdc = np.split(command(t), 2)
+                tau = drive_torque(q, qd, qc, qdc, k, c, s.damper)
+                M, h, G = terms(arm, q, qd, equations)
+                return np.concatenate([qd, np.linalg.solve(M, tau - h - G)])
+
+            sol = solve_ivp(
+                rhs, (lo, hi), y0, method="DOP853", t_eval=t_eval, rtol=self.rtol, atol=self.atol
+            )
+            if not sol.success:
+                raise SimulationError(
+                    f"the analytic integration failed between t = {lo:.6g} s and "
+                    f"{hi:.6g} s: {sol.message}"
+                )
+            return sol.y.T, int(sol.nfev)
+
+        return piece
+
+    def _compiled_piece(self, plan: Plan) -> Piece:
+        """One piece under the compiled DOP853 (:mod:`agrosim.engines.kernel_dop853`)."""
+        from scipy.integrate._ivp import dop853_coefficients as tableau
+
+        from agrosim.engines import kernel_dop853
+        from agrosim.engines.rk4 import case_parameters
+
+        n = tableau.N_STAGES
+        A, B, C = tableau.A[:n, :n].copy(), tableau.B.copy(), tableau.C[:n].copy()
+        E3, E5 = tableau.E3.copy(), tableau.E5.copy()
+        p = case_parameters(plan.arm, plan.stiffness_nm_per_rad, plan.damping_nms_per_rad, plan)
+        printed = self.equations == "printed"
+
+        def piece(lo: float, hi: float, y0: Array, t_eval: Array, command: PPoly) -> PieceOut:
+            out = np.empty((t_eval.size, 6))
+            status, nfev, _, t = kernel_dop853.integrate_piece(
+                p,
+                printed,
+                np.ascontiguousarray(y0, dtype=float),
+                float(lo),
+                float(hi),
+                np.ascontiguousarray(t_eval, dtype=float),
+                np.ascontiguousarray(command.x, dtype=float),
+                np.ascontiguousarray(command.c, dtype=float),
+                self.rtol,
+                self.atol,
+                A,
+                B,
+                C,
+                E3,
+                E5,
+                out,
+            )
+            if status != kernel_dop853.OK:
+                why = (
+                    "its step became too small"
+                    if status == kernel_dop853.TOO_SMALL_STEP
+                    else ("the state became non-finite")
+                )
+                raise SimulationError(
+                    f"the analytic integration failed at t = {t:.6g} s (between {lo:.6g} s and "
+                    f"{hi:.6g} s): {why}"
+                )
+            return out, int(nfev)
+
+        return piece

@@ -49,7 +49,7 @@ def terms_scalar(p, q1, q2, q3, w1, w2, w3, printed):
     """M11, M22, M23, M33, h1, h2, h3, G2, G3 of one state (derived, or eqs 1–3 as printed)."""
     s2, c2 = math.sin(q2), math.cos(q2)
     s3, c3 = math.sin(q3), math.cos(q3)
-    s23, c23 = math.sin(q2 + q3), math.cos(q2 + q3)
+    s23, c23 = s2 * c3 + c2 * s3, c2 * c3 - s2 * s3  # the angle sums: two sin/cos fewer
     m2, m3, l2, l3, g = p[M2], p[M3], p[L2], p[L3], p[G]
     if printed:  # the paper's d_ijk: centre of mass at l/2, J_X = 0, and its printed signs
         d111 = (
