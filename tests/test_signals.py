@@ -160,11 +160,15 @@ def test_a_sweep_stops_between_and_within_chunks(tmp_path, sig):
 
 
 def test_reproduce_and_validate_stop_cleanly(tmp_path):
-    for command, sig in (("reproduce", signal.SIGINT), ("validate", signal.SIGTERM)):
+    # validate runs about 1.5 s in all: it is interrupted soon after it holds its folder
+    for command, sig, after in (
+        ("reproduce", signal.SIGINT, 2.0),
+        ("validate", signal.SIGTERM, 0.2),
+    ):
         out = tmp_path / command
         p = start(command, "--out", str(out), *(["--quiet"] if command == "reproduce" else []))
         wait_for(p, lambda out=out: (out / ".agrosim-lock").exists())
-        time.sleep(2.0)
+        time.sleep(after)
         err, took = interrupt(p, sig)
         assert_stopped(p, sig, err)
         assert took < 5 and not out.exists(), (command, took)
