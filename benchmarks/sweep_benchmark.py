@@ -174,7 +174,7 @@ def main() -> None:
     t_an, _ = timed(lambda: rk4_dt.simulate_batch(sc))
     t_an_default, _ = timed(lambda: rk4.simulate_batch(sc))
     nsc = 3
-    adaptive = engines.get("analytic")
+    adaptive = engines.get("analytic", solver="scipy")
     t_ivp, _ = timed(lambda: [adaptive.simulate(s) for s in sc[:nsc]], repeat=1)
     sps_an, sps_ivp = nsteps / t_an, nsc * nstep / t_ivp
     print("\n(b) batched analytic engine [trajectory-steps/s, steps of 0.25 ms]")
