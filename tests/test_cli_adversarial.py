@@ -144,3 +144,58 @@ def test_modes_along_a_path_refuses_more_poses_than_it_can_use():
         "100,000,000 poses is too many",
     )
     assert "at most 10,000" in line
+
+
+@pytest.mark.parametrize(
+    ("flags", "needle"),
+    [
+        (["--damping-coefficient", "1e20"], "damping coefficient = 1e+20 N·m·s/rad is not allowed"),
+        (["--payload", "1e50"], "payload = 1e+50 kg is not allowed"),
+        (["--vmax", "1e308", "--amax", "1e308", "--engine", "analytic"], "vmax = 1e+308 m/s"),
+        (["--amax", "1e200", "--engine", "analytic"], "amax = 1e+200 m/s² is not allowed"),
+        (["--stiffness", "1e300"], "stiffness = 1e+300 N·m/rad is not allowed"),
+        (
+            ["--controller-stiffness-scale", "1e-300", "--compensation", "feedforward"],
+            "controller stiffness scale = 1e-300 (a ratio) is not allowed; it must be finite, "
+            ">= 0.001",
+        ),
+    ],
+    ids=["damping", "payload", "speed", "acceleration", "stiffness", "controller-scale"],
+)
+def test_numbers_beyond_what_the_arm_can_mean_name_the_range(flags, needle):
+    args = flags if "--vmax" in flags else ["--variant", "III", *flags]
+    line = assert_one_line_error(run("simulate", *args, capped=True), needle)
+    assert "<=" in line or ">=" in line
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["simulate", "--variant", "I", "--shaper-pose", "start"], "--shaper-pose chooses"),
+        (["simulate", "--variant", "I", "--max-steps", "10"], "this simulate runs mujoco"),
+        (["sweep", "--vmax", "1", "--amax-ratio", "5", "--max-steps", "10", "--out", "{out}"],
+         "this sweep runs mujoco"),
+        (["modes", "--path", "--variant", "I", "--compensation", "feedforward"], "--compensation"),
+        (["modes", "--path", "--variant", "I", "--tail", "1"], "--tail change(s)"),
+        (["simulate", "--variant", "I", "--compensation", "feedforward+shaped:"], "is unknown"),
+    ],
+    ids=["shaper-pose", "max-steps", "sweep-max-steps", "modes-compensation", "modes-tail",
+         "empty-shaper"],
+)  # fmt: skip
+def test_flags_a_run_would_ignore_are_refused(tmp_path, args, needle):
+    out = str(tmp_path / "o")
+    assert_one_line_error(run(*(a.format(out=out) for a in args)), needle)
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_strict_sweep_stops_at_an_arm_that_cannot_rest(tmp_path):
+    args = ["sweep", "--vmax", "1", "--amax-ratio", "5", "--stiffness", "100", "25000"]
+    r = run(*args, "--out", str(tmp_path / "a"), "--quiet")
+    assert r.returncode == 0, r.stderr
+    rows = (tmp_path / "a" / "results.csv").read_text().splitlines()
+    assert any("warning:" in row for row in rows[1:])
+    line = assert_one_line_error(
+        run(*args, "--out", str(tmp_path / "b"), "--quiet", "--strict"), "(--strict)"
+    )
+    assert "case 0" in line
+    assert not (tmp_path / "b").exists()

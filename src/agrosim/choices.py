@@ -140,6 +140,23 @@ GlBackend = Literal["egl", "osmesa", "glfw"]
 display (EGL through Mesa without a GPU); GLFW needs one."""
 DEFAULT_GL_BACKENDS: tuple[GlBackend, ...] = ("egl", "osmesa")
 """Backends tried in order when ``MUJOCO_GL`` is not set (the ones that need no display)."""
+SCENARIO_UPPER_LIMITS = {
+    "vmax_mps": 1e3,
+    "amax_mps2": 1e6,
+    "stiffness_nm_per_rad": 1e12,
+    "damping_nms_per_rad": 1e9,
+    "payload_kg": 1e3,
+    "controller_mass_scale": 1e3,
+    "controller_stiffness_scale": 1e3,
+    "feedback_gain": 1e6,
+}
+"""Largest value a scenario takes per field (units as the field's): beyond, this 2 m arm's
+numbers overflow or its matrices lose every digit (a 1e50 kg payload makes M singular to double
+precision, c = 1e20 N·m·s/rad the mode problem's M negligible, v_max = 1e308 m/s a motion of
+1e-308 s), so a run could only crash or print noise. Far above anything a picker arm does:
+2π rad/s at the wrist is about 12 m/s."""
+SCENARIO_LOWER_LIMITS = {"controller_mass_scale": 1e-3, "controller_stiffness_scale": 1e-3}
+"""Smallest value of the controller's model-error ratios (it cannot know a drive 1000× softer)."""
 MUJOCO_GL_VALUES = ("egl", "osmesa", "glfw", "glx", "enable", "enabled", "on", "true", "1")
 MUJOCO_GL_OFF = ("disable", "disabled", "off", "false", "0")
 """The values of ``MUJOCO_GL`` MuJoCo's Python bindings accept on Linux (they refuse any other
@@ -211,9 +228,14 @@ def split_compensation(value: str) -> tuple[str, str | None]:
                 f"compensation = {value!r} is unknown; use one of {', '.join(compensation_specs())}"
             )
         return base, None
-    head, _, kind = shaped.partition(":")
+    head, colon, kind = shaped.partition(":")
     kinds = shaper_kinds()
-    if head != SHAPED or base not in COMPENSATION.values or (kind and kind not in kinds):
+    if (
+        head != SHAPED
+        or base not in COMPENSATION.values
+        or (kind and kind not in kinds)
+        or (colon and not kind)
+    ):
         raise ScenarioError(
             f"compensation = {value!r} is unknown; use one of {', '.join(compensation_specs())}"
         )

@@ -374,6 +374,11 @@ def _check_applies(
             f"--feedback-gain applies to --compensation feedback; this run's compensation is "
             f"{', '.join(sorted(comps))}"
         )
+    if getattr(a, "shaper_pose", None) is not None and kinds <= {SHAPER.default}:
+        raise ScenarioError(
+            "--shaper-pose chooses the pose a shaper is designed at; this run has no shaper "
+            f"(give --shaper {'|'.join(choices.shaper_kinds())} or --compensation …+shaped)"
+        )
     for flag in ("controller_mass_scale", "controller_stiffness_scale"):
         if getattr(a, flag, None) is not None and comps == {"none"} and kinds <= {SHAPER.default}:
             raise ScenarioError(
@@ -438,6 +443,7 @@ def cmd_simulate(a: argparse.Namespace) -> int:
     """Run one scenario on one engine, print the max errors, write the run's files."""
     s = scenario_from_args(a)
     settings = engine_settings(a)
+    _check_max_steps(a, a.engine)
     with _output(a) as out:
         from agrosim.engines import get
         from agrosim.plan import build_plan
@@ -597,6 +603,7 @@ def cmd_sweep(a: argparse.Namespace) -> int:
     from agrosim.studies.sweep import check_grid_size
 
     grid = grid_from_args(a)
+    _check_max_steps(a, grid.engine)
     if a.engine and a.grid and a.engine != grid.engine:
         raise AgrosimError(f"--engine {a.engine} and the grid file's engine {grid.engine} differ")
     if a.threads is not None and (a.scheduler or grid.engine == "analytic"):
@@ -655,6 +662,7 @@ def cmd_render(a: argparse.Namespace) -> int:
     """Simulate one scenario and write its video, GIF and key frames."""
     from agrosim.outputs.render import RenderSettings
 
+    _check_max_steps(a, "mujoco")
     s = scenario_from_args(a)
     settings = RenderSettings(a.width, a.height, a.fps, a.magnify)
     from agrosim.outputs.gl import choose_backend
@@ -694,6 +702,7 @@ def cmd_view(a: argparse.Namespace) -> int:
     from agrosim.outputs.view import check, check_display, view
     from agrosim.plan import build_plan
 
+    _check_max_steps(a, "mujoco")
     s = scenario_from_args(a)
     check_display()
     plan = build_plan(s, a.model)
@@ -737,9 +746,42 @@ def cmd_modes(a: argparse.Namespace) -> int:
                 + ", ".join(f"--{k.replace('_', '-')}" for k in POSE_FLAGS)
             )
     else:
+        moot = [
+            f"--{k.replace('_', '-')}"
+            for k in MODES_MOOT_FLAGS
+            if getattr(a, k, None) not in (None, False)
+        ]
+        if moot:
+            raise AgrosimError(
+                f"{', '.join(moot)} change(s) how the arm is driven along the path, not its "
+                "modes at rest there; leave them out of modes --path"
+            )
         scenario_from_args(a)
+    _check_max_steps(a, None)
     with _output(a) as out:
         return _modes(a, out)
+
+
+MODES_MOOT_FLAGS = (
+    "compensation",
+    "shaper",
+    "shaper_pose",
+    "tail",
+    "initial",
+    "feedback_gain",
+    "controller_mass_scale",
+    "controller_stiffness_scale",
+)
+"""Scenario flags that do not change the modes along a path (the arm linearised at rest)."""
+
+
+def _check_max_steps(a: argparse.Namespace, engine: str | None) -> None:
+    """Refuse ``--max-steps`` where no adaptive engine runs (``engine``: the run's, or none)."""
+    if getattr(a, "max_steps", None) is not None and engine != "analytic":
+        runs = f"runs {engine}" if engine else "runs no engine"
+        raise AgrosimError(
+            f"--max-steps limits the adaptive engine (--engine analytic); this {a.command} {runs}"
+        )
 
 
 def _modes(a: argparse.Namespace, out: OutputFolder | None) -> int:
@@ -1096,7 +1138,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--strict",
         action="store_true",
-        help="stop at a case that goes unstable (default: its row says so)",
+        help="stop at a case that goes unstable, or whose numbers the model cannot vouch for "
+        "(a sagging arm, one that cannot rest, a mode faster than the samples; default: its row "
+        "says so)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     _common_args(p, "write results.csv and plots")

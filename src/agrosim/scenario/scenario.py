@@ -101,31 +101,34 @@ class Scenario:
             object.__setattr__(self, "shaper", kind)
         object.__setattr__(self, "start_m", _point("start", self.start_m))
         object.__setattr__(self, "end_m", _point("end", self.end_m))
-        for label, value, unit, allow_none, allow_zero in [
-            ("vmax", self.vmax_mps, "m/s", False, False),
-            ("amax", self.amax_mps2, "m/s²", False, False),
-            ("stiffness", self.stiffness_nm_per_rad, "N·m/rad", True, False),
-            ("damping coefficient", self.damping_nms_per_rad, "N·m·s/rad", True, True),
-            ("payload", self.payload_kg, "kg", False, True),
-            ("tail", self.tail_s, "s", False, False),
-            ("controller mass scale", self.controller_mass_scale, RATIO, False, False),
-            (
-                "controller stiffness scale",
-                self.controller_stiffness_scale,
-                "(a ratio)",
-                False,
-                False,
-            ),
-            ("feedback gain", self.feedback_gain, RATIO, False, False),
+        for label, key, unit, allow_none, allow_zero in [
+            ("vmax", "vmax_mps", "m/s", False, False),
+            ("amax", "amax_mps2", "m/s²", False, False),
+            ("stiffness", "stiffness_nm_per_rad", "N·m/rad", True, False),
+            ("damping coefficient", "damping_nms_per_rad", "N·m·s/rad", True, True),
+            ("payload", "payload_kg", "kg", False, True),
+            ("tail", "tail_s", "s", False, False),
+            ("controller mass scale", "controller_mass_scale", RATIO, False, False),
+            ("controller stiffness scale", "controller_stiffness_scale", "(a ratio)", False, False),
+            ("feedback gain", "feedback_gain", RATIO, False, False),
         ]:
+            value = getattr(self, key)
             if value is None and allow_none:
                 continue
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ScenarioError(f"{label} = {value!r} must be a number {_in(unit)}")
-            low = ">= 0" if allow_zero else "> 0"
-            if not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
+            lowest = choices.SCENARIO_LOWER_LIMITS.get(key)
+            low = f">= {lowest:g}" if lowest else ">= 0" if allow_zero else "> 0"
+            high = choices.SCENARIO_UPPER_LIMITS.get(key)
+            if (
+                not math.isfinite(value)
+                or value < (lowest or 0)
+                or (value == 0 and not allow_zero)
+                or (high is not None and value > high)
+            ):
+                limit = f" and <= {high:g}" if high is not None else ""
                 raise ScenarioError(
-                    f"{label} = {value!r} {unit} is not allowed; it must be finite and {low}"
+                    f"{label} = {value!r} {unit} is not allowed; it must be finite, {low}{limit}"
                 )
         for choice in choices.SCENARIO_CHOICES:
             choice.check(getattr(self, choice.name))

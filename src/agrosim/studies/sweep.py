@@ -380,6 +380,10 @@ def _run_chunk(
         r = _with_failures(BatchResult, parts, len(plans))
     for i, plan in enumerate(plans):
         warnings = plan.modes.warnings(choices.SAMPLE_PERIOD_S) if status[i] == OK else []
+        if warnings and strict:  # as simulate --strict: numbers the model cannot vouch for
+            raise SimulationError(
+                f"case {indexed_cases[i][0]} ({_describe(plan.scenario)}): {warnings[0]} (--strict)"
+            )
         if warnings:
             status[i] = "warning: " + "; ".join(warnings)
     rows = []
