@@ -825,7 +825,17 @@ def _modes(a: argparse.Namespace, out: OutputFolder | None) -> int:
                 f"{i:>4} {m.f_n_hz:10.4f} {f_d} {m.zeta:7.4f} {m.decay_per_s:9.3f}  "
                 f"{shape_summary(m)}"
             )
-        if s.payload_kg:
+        cannot_rest = bool(np.linalg.eigvalsh(0.5 * (K + K.T)).min() <= 0)
+        if cannot_rest:
+            gap = None
+            print(
+                f"agrosim: warning: the arm has no stable rest at P = {_format_vector(p)} m: "
+                "the drives are softer than gravity's pull (K = diag(k) + ∂G/∂q is not positive "
+                "definite), so these are the modes of an arm falling away from θ*",
+                file=sys.stderr,
+            )
+            print("MuJoCo check skipped: there is no rest to linearise about")
+        elif s.payload_kg:
             gap = None
             print("MuJoCo check skipped: the payload is merged into the analytic arm only here")
         else:
