@@ -201,8 +201,8 @@ def test_a_strict_sweep_stops_at_an_arm_that_cannot_rest(tmp_path):
     assert not (tmp_path / "b").exists()
 
 
-def test_modes_at_a_pose_the_arm_cannot_rest_at_warn_and_skip_the_check(tmp_path):
-    r = run("modes", "--pose", "0.3", "1.2", "1.0", "--stiffness", "10", "--out", str(tmp_path))
+def test_modes_at_a_pose_the_arm_cannot_rest_at_warn_and_skip_the_check():
+    r = run("modes", "--pose", "0.3", "1.2", "1.0", "--stiffness", "10")
     assert r.returncode == 0, r.stderr
     assert "agrosim: warning: the arm has no stable rest" in r.stderr
     assert "nan" not in r.stdout and "MuJoCo check skipped" in r.stdout
