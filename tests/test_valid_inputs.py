@@ -73,8 +73,8 @@ def test_a_render_of_one_frame(tmp_path):
 
 
 def test_a_case_that_cannot_rest_is_its_rows_failure_unless_strict(tmp_path):
-    args = ("sweep", "--vmax", "1", "2", "--amax-ratio", "5", "--payload", "0", "1e6",
-            "--tail", "0.05", "--quiet")  # fmt: skip
+    args = ("sweep", "--vmax", "1", "2", "--amax-ratio", "5", "--payload", "0", "1000",
+            "--stiffness", "1000", "--tail", "0.05", "--quiet")  # fmt: skip
     r = run(*args, "--out", str(tmp_path / "o"))
     assert r.returncode == 0, r.stderr
     assert "2 cases failed (cases 1, 3; see the status column)" in r.stderr
@@ -82,11 +82,11 @@ def test_a_case_that_cannot_rest_is_its_rows_failure_unless_strict(tmp_path):
         rows = list(csv.DictReader(f))
     assert [row["status"] == "ok" for row in rows] == [True, False, True, False]
     failed = rows[1]
-    assert failed["status"].startswith("failed: the drives (k = 25000")
+    assert failed["status"].startswith("failed: the drives (k = 1000")
     assert math.isnan(float(failed["max_abs_error_z_m"]))
     assert float(rows[0]["max_abs_error_z_m"]) > 0
     line = assert_one_line_error(run(*args, "--strict", "--out", str(tmp_path / "s")), "(--strict)")
-    assert "payload 1e+06 kg" in line and "--timestep" not in line
+    assert "payload 1000 kg" in line and "--timestep" not in line
     assert not (tmp_path / "s").exists()
 
 

@@ -427,6 +427,10 @@ CYCLE_ENGINE_AGREEMENT = 0.05
 """Largest relative gap between MuJoCo's and the analytic engine's error maxima of a window
 (dwell, approach line) for the two to agree [1] (below :data:`ENGINE_AGREEMENT_M` the gap is
 compared with that instead: the engines' stated pointwise agreement)."""
+CYCLE_PRINT_FLOOR_M = 1e-9
+"""Errors below this are printed by ``agrosim cycle`` as ``<0.001`` µm [m]: under a nanometre
+they are the integrators' own rounding (the compiled and scipy DOP853 differ by 1e-10 m), and
+their digits change with the order of floating-point sums (``cycle.json`` keeps every digit)."""
 CANOPY_SEED = 17
 """Seed of the canopy-like fruit positions of the pick-cycle benchmark."""
 CANOPY_FRUITS = 50

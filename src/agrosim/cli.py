@@ -1018,7 +1018,13 @@ def format_cycle(s: dict[str, Any]) -> str:
     )
 
     def um(e: dict[str, float] | None) -> str:
-        return "—" if e is None else f"{1e6 * e['mujoco']:.4g} / {1e6 * e['analytic']:.4g}"
+        if e is None:
+            return "—"
+        floor = choices.CYCLE_PRINT_FLOOR_M
+        return " / ".join(
+            f"<{1e6 * floor:g}" if e[k] < floor else f"{1e6 * e[k]:.4g}"
+            for k in ("mujoco", "analytic")
+        )
 
     for name in ("agrosim", "baseline"):
         for f in s["fruits"]:
