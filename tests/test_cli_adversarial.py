@@ -176,7 +176,7 @@ def test_numbers_beyond_what_the_arm_can_mean_name_the_range(flags, needle):
         (["sweep", "--vmax", "1", "--amax-ratio", "5", "--max-steps", "10", "--out", "{out}"],
          "this sweep runs mujoco"),
         (["modes", "--path", "--variant", "I", "--compensation", "feedforward"], "--compensation"),
-        (["modes", "--path", "--variant", "I", "--tail", "1"], "--tail change(s)"),
+        (["modes", "--path", "--variant", "I", "--tail", "1"], "--tail changes"),
         (["simulate", "--variant", "I", "--compensation", "feedforward+shaped:"], "is unknown"),
     ],
     ids=["shaper-pose", "max-steps", "sweep-max-steps", "modes-compensation", "modes-tail",
@@ -207,3 +207,15 @@ def test_modes_at_a_pose_the_arm_cannot_rest_at_warn_and_skip_the_check():
     assert "agrosim: warning: the arm has no stable rest" in r.stderr
     assert "nan" not in r.stdout and "MuJoCo check skipped" in r.stdout
     assert "Traceback" not in r.stderr and "RuntimeWarning" not in r.stderr
+
+
+def test_a_scenario_name_is_one_printable_line(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text('variant = "III"\nname = "x\\ny"\n')
+    assert_one_line_error(run("simulate", "--scenario", str(f)), "must be one line of printable")
+
+
+def test_a_memory_limit_that_is_not_finite_says_so():
+    assert_one_line_error(
+        run("simulate", "--variant", "I", AGROSIM_MAX_MEMORY="1e400"), "is not finite"
+    )

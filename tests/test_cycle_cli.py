@@ -138,7 +138,7 @@ def test_bad_task_is_one_line_exit_2_and_nothing_written(tmp_path, text, needle)
 
 def test_render_flags_without_render_are_refused(tmp_path):
     r = run("--task", str(EXAMPLE), "--out", str(tmp_path / "o"), "--fps", "10")
-    assert r.returncode == 2 and "--fps apply to --render" in r.stderr
+    assert r.returncode == 2 and "--fps applies to --render" in r.stderr
 
 
 def test_one_fruit_cycle_renders(tmp_path):

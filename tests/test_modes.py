@@ -348,7 +348,7 @@ def test_modes_along_a_path_writes_json_and_the_map(tmp_path, arm):
     ("args", "needle"),
     [
         (["--pose", "3", "0", "1"], "reachable distances are 0 to 2 m"),
-        (["--pose", "0.5", "0.5", "0", "--vmax", "2"], "--vmax describe(s) a path"),
+        (["--pose", "0.5", "0.5", "0", "--vmax", "2"], "--vmax describes a path"),
         (["--path"], "give --variant"),
         (["--path", "--variant", "III", "--samples", "1"], "at least 2"),
         (["--variant", "III"], "one of the arguments --pose --path is required"),

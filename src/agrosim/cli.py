@@ -742,8 +742,8 @@ def cmd_modes(a: argparse.Namespace) -> int:
             extra.append("--samples")
         if extra:
             raise AgrosimError(
-                f"{', '.join(extra)} describe(s) a path; with --pose give only "
-                + ", ".join(f"--{k.replace('_', '-')}" for k in POSE_FLAGS)
+                f"{', '.join(extra)} {'describes' if len(extra) == 1 else 'describe'} a path; "
+                "with --pose give only " + ", ".join(f"--{k.replace('_', '-')}" for k in POSE_FLAGS)
             )
     else:
         moot = [
@@ -753,7 +753,8 @@ def cmd_modes(a: argparse.Namespace) -> int:
         ]
         if moot:
             raise AgrosimError(
-                f"{', '.join(moot)} change(s) how the arm is driven along the path, not its "
+                f"{', '.join(moot)} {'changes' if len(moot) == 1 else 'change'} how the arm is "
+                "driven along the path, not its "
                 "modes at rest there; leave them out of modes --path"
             )
         scenario_from_args(a)
@@ -913,7 +914,8 @@ def cmd_cycle(a: argparse.Namespace) -> int:
     render = None
     given = [f"--{k}" for k in ("magnify", "width", "height", "fps") if getattr(a, k) is not None]
     if given and not a.render:
-        raise AgrosimError(f"{', '.join(given)} apply to --render; add --render or drop them")
+        verb = "applies" if len(given) == 1 else "apply"
+        raise AgrosimError(f"{', '.join(given)} {verb} to --render; add --render or drop them")
     if a.render:
         from agrosim.outputs.render import RenderSettings
 

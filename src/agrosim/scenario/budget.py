@@ -57,7 +57,9 @@ def parse_size(text: str) -> int:
             "(e.g. 4G, 512M, 1.5GiB)"
         )
     value = float(m.group(1)) * _UNITS[(m.group(2) or "").lower()]
-    if not (math.isfinite(value) and value >= 1):
+    if not math.isfinite(value):
+        raise ScenarioError(f"memory size {text!r} is not finite; give a size such as 4G")
+    if value < 1:
         raise ScenarioError(f"memory size {text!r} must be at least 1 byte")
     return int(value)
 

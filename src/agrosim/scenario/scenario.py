@@ -134,6 +134,10 @@ class Scenario:
             choice.check(getattr(self, choice.name))
         if not isinstance(self.name, str):
             raise ScenarioError(f"name = {self.name!r} must be a string")
+        if not self.name.isprintable():
+            raise ScenarioError(
+                f"name = {self.name!r} must be one line of printable text (it heads reports)"
+            )
         self.path  # noqa: B018 -- constructing the path validates it
 
     @property
