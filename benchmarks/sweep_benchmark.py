@@ -47,7 +47,14 @@ def steps_of(scenarios) -> int:
 
 
 def rss_mb() -> float:
+    """The process's peak resident memory so far [MB] (``ru_maxrss``)."""
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def current_rss_mb() -> float:
+    """The process's resident memory now [MB] (Linux's ``/proc/self/statm``)."""
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * resource.getpagesize() / 2**20
 
 
 def timed(f, repeat=3):
@@ -78,7 +85,8 @@ README_ROWS = (
     ("build_share", "trajectory building, cold, share of a sweep", "{:.1f} %", "< 10 %"),
     (
         "memory",
-        "{memory_cases} cases of variant III in chunks of 32: peak RSS, growth after chunk 4",
+        "{memory_cases} cases of variant III in chunks of 32: peak RSS, growth of the current RSS "
+        "after chunk 4",
         "{:.0f} MB, {:+.0f} MB",
         "no growth",
     ),
@@ -182,7 +190,7 @@ def main() -> None:
     t_an, _ = timed(lambda: rk4_dt.simulate_batch(sc))
     t_an_default, _ = timed(lambda: rk4.simulate_batch(sc))
     nsc = 3
-    adaptive = engines.get("analytic")
+    adaptive = engines.get("analytic", solver="scipy")
     t_ivp, _ = timed(lambda: [adaptive.simulate(s) for s in sc[:nsc]], repeat=1)
     sps_an, sps_ivp = nsteps / t_an, nsc * nstep / t_ivp
     print("\n(b) batched analytic engine [trajectory-steps/s, steps of 0.25 ms]")
@@ -228,21 +236,24 @@ def main() -> None:
         "(target < 10 %)"
     )
 
-    # (d) Memory: many chunks of variant III, RSS after each.
+    # (d) Memory: many chunks of variant III, the peak and the current RSS after each. The
+    # peak records the largest transient; a leak shows as the current RSS growing chunk by chunk.
     big = cases(a.memory_cases)
-    rss = []
+    rss, now = [], []
     t0 = time.perf_counter()
     with engines.get("mujoco", nthread=2) as mj:
         for lo in range(0, len(big), 32):
             mj.simulate_batch(big[lo : lo + 32])
             rss.append(rss_mb())
+            now.append(current_rss_mb())
     took = time.perf_counter() - t0
-    first = rss[min(len(rss) - 1, 3)]
+    k = min(len(rss) - 1, 3)
     print("\n(d) memory")
     print(
-        f"  {len(big)} cases in chunks of 32 in {took:.1f} s: peak RSS {max(rss):.0f} MB; after "
-        f"chunk 4 {first:.0f} MB, after the last {rss[-1]:.0f} MB (growth "
-        f"{rss[-1] - first:+.0f} MB)"
+        f"  {len(big)} cases in chunks of 32 in {took:.1f} s: peak RSS {max(rss):.0f} MB (after "
+        f"chunk 4 {rss[k]:.0f} MB); current RSS after chunk 4 {now[k]:.0f} MB, after the last "
+        f"{now[-1]:.0f} MB (growth {now[-1] - now[k]:+.0f} MB), between {min(now[k:]):.0f} and "
+        f"{max(now[k:]):.0f} MB from chunk 4 on"
     )
     figures: dict[str, float | tuple[float, ...]] = {
         "sweep2": sps["sweep2"],
@@ -254,7 +265,7 @@ def main() -> None:
         "batched_vs_ivp": sps_an / sps_ivp,
         "two_inertia": sps_two / sps_paper,
         "build_share": 100 * t_build / t_sweep_cold,
-        "memory": (max(rss), rss[-1] - first),
+        "memory": (max(rss), now[-1] - now[k]),
     }
     print("\nREADME table:\n")
     print(readme_table(figures, len(big)))

@@ -61,6 +61,7 @@ model-inversion feedforward, feedforward plus link-side feedback."""
 Integrator = Literal["RK4", "implicitfast", "Euler", "implicit"]
 """MuJoCo integrator."""
 EngineName = Literal["mujoco", "analytic", "analytic-rk4"]
+AdaptiveSolver = Literal["compiled", "scipy"]
 """``mujoco``: MuJoCo stepping the MJCF model; ``analytic``: the analytic model with an
 adaptive-step solver; ``analytic-rk4``: the analytic model, fixed-step RK4, compiled, batched."""
 AdaptiveMethod = Literal["DOP853", "LSODA", "Radau", "BDF"]
@@ -91,6 +92,7 @@ DEFAULT_EQUATIONS: Equations = "derived"
 DEFAULT_COMPENSATION: CompensationName = "none"
 DEFAULT_INTEGRATOR: Integrator = "RK4"
 DEFAULT_ENGINE: EngineName = "mujoco"
+DEFAULT_ADAPTIVE_SOLVER: AdaptiveSolver = "compiled"
 DEFAULT_CONTROL_TIMING: ControlTiming = "auto"
 DEFAULT_DRIVE: DriveModel = "paper"
 DEFAULT_SHAPER: ShaperName = "none"
@@ -147,6 +149,12 @@ ADAPTIVE_METHOD = Choice(
     "solve_ivp method of the adaptive engine (two-inertia drives)",
 )
 ENGINE = Choice("engine", get_args(EngineName), DEFAULT_ENGINE, "simulation engine")
+ADAPTIVE_SOLVER = Choice(
+    "solver",
+    get_args(AdaptiveSolver),
+    DEFAULT_ADAPTIVE_SOLVER,
+    "DOP853 of the adaptive analytic engine: compiled with numba, or scipy's (its cross-check)",
+)
 CONTROL_TIMING = Choice(
     "control_timing",
     get_args(ControlTiming),
@@ -165,6 +173,28 @@ GlBackend = Literal["egl", "osmesa", "glfw"]
 display (EGL through Mesa without a GPU); GLFW needs one."""
 DEFAULT_GL_BACKENDS: tuple[GlBackend, ...] = ("egl", "osmesa")
 """Backends tried in order when ``MUJOCO_GL`` is not set (the ones that need no display)."""
+SCENARIO_UPPER_LIMITS = {
+    "vmax_mps": 1e3,
+    "amax_mps2": 1e6,
+    "jmax_mps3": 1e9,
+    "stiffness_nm_per_rad": 1e12,
+    "damping_nms_per_rad": 1e9,
+    "payload_kg": 1e3,
+    "controller_mass_scale": 1e3,
+    "controller_stiffness_scale": 1e3,
+    "feedback_gain": 1e6,
+}
+"""Largest value a scenario takes per field (units as the field's): beyond, this 2 m arm's
+numbers overflow or its matrices lose every digit (a 1e50 kg payload makes M singular to double
+precision, c = 1e20 N·m·s/rad the mode problem's M negligible, v_max = 1e308 m/s a motion of
+1e-308 s), so a run could only crash or print noise. Far above anything a picker arm does:
+2π rad/s at the wrist is about 12 m/s."""
+SCENARIO_LOWER_LIMITS = {"controller_mass_scale": 1e-3, "controller_stiffness_scale": 1e-3}
+"""Smallest value of the controller's model-error ratios (it cannot know a drive 1000× softer)."""
+MUJOCO_GL_VALUES = ("egl", "osmesa", "glfw", "glx", "enable", "enabled", "on", "true", "1")
+MUJOCO_GL_OFF = ("disable", "disabled", "off", "false", "0")
+"""The values of ``MUJOCO_GL`` MuJoCo's Python bindings accept on Linux (they refuse any other
+when imported, ``mujoco/rendering/classic/gl_context.py``), and those that turn rendering off."""
 GL_BACKEND = Choice(
     "MUJOCO_GL",
     get_args(GlBackend),
@@ -232,9 +262,14 @@ def split_compensation(value: str) -> tuple[str, str | None]:
                 f"compensation = {value!r} is unknown; use one of {', '.join(compensation_specs())}"
             )
         return base, None
-    head, _, kind = shaped.partition(":")
+    head, colon, kind = shaped.partition(":")
     kinds = shaper_kinds()
-    if head != SHAPED or base not in COMPENSATION.values or (kind and kind not in kinds):
+    if (
+        head != SHAPED
+        or base not in COMPENSATION.values
+        or (kind and kind not in kinds)
+        or (colon and not kind)
+    ):
         raise ScenarioError(
             f"compensation = {value!r} is unknown; use one of {', '.join(compensation_specs())}"
         )
@@ -398,6 +433,9 @@ RING_MODES = 3
 shoulder mode, the joint-1 swing and the elbow mode)."""
 MODES_ALONG_SAMPLES = 11
 """Poses along a path at which ``agrosim modes --path`` linearises the arm."""
+MODES_ALONG_MAX_SAMPLES = 10_000
+"""Most poses ``agrosim modes --path --samples`` takes: a few seconds of eigenvalue problems
+and a few MB of ``modes.json`` (what a path's modes can need; more only fills memory)."""
 MODAL_MAP_STEP_M = 0.05
 """Grid spacing of the workspace map of the lowest natural frequency [m]."""
 
@@ -416,6 +454,10 @@ CYCLE_LIMITS_PROFILE: ProfileName = "sine"
 finite (the trapezoid's acceleration jumps, so its jerk is unbounded)."""
 CYCLE_LIMITS_SAMPLES = 4001
 """Samples per smooth piece of that path at which its joint acceleration and jerk are taken."""
+RUCKIG_LIMIT_RANGE = (1e-2, 1e6)
+"""Joint limits (speed, acceleration, jerk; rad and s) within which Ruckig times this arm's
+moves: far outside, its solver's floating-point steps fail or a move outlasts its duration
+limit, and the error says so with this range."""
 CYCLE_JERK_STEP_S = 1e-6
 """Step of the central difference of θ̈ that gives that path's joint jerk [s]."""
 CYCLE_TAIL_S = 0.01
@@ -426,6 +468,10 @@ CYCLE_ENGINE_AGREEMENT = 0.05
 """Largest relative gap between MuJoCo's and the analytic engine's error maxima of a window
 (dwell, approach line) for the two to agree [1] (below :data:`ENGINE_AGREEMENT_M` the gap is
 compared with that instead: the engines' stated pointwise agreement)."""
+CYCLE_PRINT_FLOOR_M = 1e-9
+"""Errors below this are printed by ``agrosim cycle`` as ``<0.001`` µm [m]: under a nanometre
+they are the integrators' own rounding (the compiled and scipy DOP853 differ by 1e-10 m), and
+their digits change with the order of floating-point sums (``cycle.json`` keeps every digit)."""
 CANOPY_SEED = 17
 """Seed of the canopy-like fruit positions of the pick-cycle benchmark."""
 CANOPY_FRUITS = 50

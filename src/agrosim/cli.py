@@ -233,6 +233,11 @@ def _positive_int(value: str) -> int:
         raise argparse.ArgumentTypeError(f"{value!r} is not a whole number") from None
     if n < 2:
         raise argparse.ArgumentTypeError(f"{n} is too few; give at least 2")
+    if n > choices.MODES_ALONG_MAX_SAMPLES:
+        raise argparse.ArgumentTypeError(
+            f"{n:,} poses is too many; give at most {choices.MODES_ALONG_MAX_SAMPLES:,} (a "
+            "quadratic eigenvalue problem and a row of modes.json each)"
+        )
     return n
 
 
@@ -395,6 +400,11 @@ def _check_applies(
             f"--feedback-gain applies to --compensation feedback; this run's compensation is "
             f"{', '.join(sorted(comps))}"
         )
+    if getattr(a, "shaper_pose", None) is not None and kinds <= {SHAPER.default}:
+        raise ScenarioError(
+            "--shaper-pose chooses the pose a shaper is designed at; this run has no shaper "
+            f"(give --shaper {'|'.join(choices.shaper_kinds())} or --compensation …+shaped)"
+        )
     for flag in ("controller_mass_scale", "controller_stiffness_scale"):
         if getattr(a, flag, None) is not None and comps == {"none"} and kinds <= {SHAPER.default}:
             raise ScenarioError(
@@ -459,6 +469,7 @@ def cmd_simulate(a: argparse.Namespace) -> int:
     """Run one scenario on one engine, print the max errors, write the run's files."""
     s = scenario_from_args(a)
     settings = engine_settings(a)
+    _check_max_steps(a, a.engine)
     with _output(a) as out:
         from agrosim.engines import get
         from agrosim.plan import build_plan
@@ -630,6 +641,7 @@ def cmd_sweep(a: argparse.Namespace) -> int:
     from agrosim.studies.sweep import check_grid_size
 
     grid = grid_from_args(a)
+    _check_max_steps(a, grid.engine)
     if a.engine and a.grid and a.engine != grid.engine:
         raise AgrosimError(f"--engine {a.engine} and the grid file's engine {grid.engine} differ")
     if a.threads is not None and (a.scheduler or grid.engine == "analytic"):
@@ -716,6 +728,7 @@ def cmd_render(a: argparse.Namespace) -> int:
     """Simulate one scenario and write its video, GIF and key frames."""
     from agrosim.outputs.render import RenderSettings
 
+    _check_max_steps(a, "mujoco")
     s = scenario_from_args(a)
     _paper_drive_only(s, "render")
     settings = RenderSettings(a.width, a.height, a.fps, a.magnify)
@@ -756,6 +769,7 @@ def cmd_view(a: argparse.Namespace) -> int:
     from agrosim.outputs.view import check, check_display, view
     from agrosim.plan import build_plan
 
+    _check_max_steps(a, "mujoco")
     s = scenario_from_args(a)
     check_display()
     _paper_drive_only(s, "view")
@@ -802,13 +816,47 @@ def cmd_modes(a: argparse.Namespace) -> int:
             extra.append("--samples")
         if extra:
             raise AgrosimError(
-                f"{', '.join(extra)} describe(s) a path; with --pose give only "
-                + ", ".join(f"--{k.replace('_', '-')}" for k in POSE_FLAGS)
+                f"{', '.join(extra)} {'describes' if len(extra) == 1 else 'describe'} a path; "
+                "with --pose give only " + ", ".join(f"--{k.replace('_', '-')}" for k in POSE_FLAGS)
             )
     else:
+        moot = [
+            f"--{k.replace('_', '-')}"
+            for k in MODES_MOOT_FLAGS
+            if getattr(a, k, None) not in (None, False)
+        ]
+        if moot:
+            raise AgrosimError(
+                f"{', '.join(moot)} {'changes' if len(moot) == 1 else 'change'} how the arm is "
+                "driven along the path, not its "
+                "modes at rest there; leave them out of modes --path"
+            )
         scenario_from_args(a)
+    _check_max_steps(a, None)
     with _output(a) as out:
         return _modes(a, out)
+
+
+MODES_MOOT_FLAGS = (
+    "compensation",
+    "shaper",
+    "shaper_pose",
+    "tail",
+    "initial",
+    "feedback_gain",
+    "controller_mass_scale",
+    "controller_stiffness_scale",
+)
+"""Scenario flags that do not change the modes along a path (the arm linearised at rest)."""
+
+
+def _check_max_steps(a: argparse.Namespace, engine: str | None) -> None:
+    """Refuse ``--max-steps`` where no adaptive engine runs (``engine``: the run's, or none)."""
+    if getattr(a, "max_steps", None) is not None and engine != "analytic":
+        runs = f"runs {engine}" if engine else "runs no engine"
+        raise AgrosimError(
+            f"--max-steps limits the adaptive engine (--engine analytic); this {a.command} {runs}"
+        )
 
 
 def _modes(a: argparse.Namespace, out: OutputFolder | None) -> int:
@@ -852,7 +900,17 @@ def _modes(a: argparse.Namespace, out: OutputFolder | None) -> int:
                 f"{i:>4} {m.f_n_hz:10.4f} {f_d} {m.zeta:7.4f} {m.decay_per_s:9.3f}  "
                 f"{shape_summary(m)}"
             )
-        if s.payload_kg:
+        cannot_rest = bool(np.linalg.eigvalsh(0.5 * (K + K.T)).min() <= 0)
+        if cannot_rest:
+            gap = None
+            print(
+                f"agrosim: warning: the arm has no stable rest at P = {_format_vector(p)} m: "
+                "the drives are softer than gravity's pull (K = diag(k) + ∂G/∂q is not positive "
+                "definite), so these are the modes of an arm falling away from θ*",
+                file=sys.stderr,
+            )
+            print("MuJoCo check skipped: there is no rest to linearise about")
+        elif s.payload_kg:
             gap = None
             print("MuJoCo check skipped: the payload is merged into the analytic arm only here")
         else:
@@ -935,7 +993,8 @@ def cmd_cycle(a: argparse.Namespace) -> int:
     render = None
     given = [f"--{k}" for k in ("magnify", "width", "height", "fps") if getattr(a, k) is not None]
     if given and not a.render:
-        raise AgrosimError(f"{', '.join(given)} apply to --render; add --render or drop them")
+        verb = "applies" if len(given) == 1 else "apply"
+        raise AgrosimError(f"{', '.join(given)} {verb} to --render; add --render or drop them")
     if a.render:
         from agrosim.outputs.render import RenderSettings
 
@@ -950,6 +1009,14 @@ def cmd_cycle(a: argparse.Namespace) -> int:
 
         # MuJoCo fixes its OpenGL backend when first imported, which has not happened yet.
         os.environ["MUJOCO_GL"] = choose_backend()
+    from agrosim.errors import WorkspaceError
+    from agrosim.model import load_parameters
+    from agrosim.model.files import resolve
+
+    try:  # every point and line against the arm now, naming the file
+        task.check(load_parameters(resolve(a.model)))
+    except WorkspaceError as exc:
+        raise WorkspaceError(f"task file {a.task!r}: {exc}") from None
     with _output(a) as out:
         assert out is not None
         return _cycle(a, task, render, out.path)
@@ -1037,7 +1104,13 @@ def format_cycle(s: dict[str, Any]) -> str:
     )
 
     def um(e: dict[str, float] | None) -> str:
-        return "—" if e is None else f"{1e6 * e['mujoco']:.4g} / {1e6 * e['analytic']:.4g}"
+        if e is None:
+            return "—"
+        floor = choices.CYCLE_PRINT_FLOOR_M
+        return " / ".join(
+            f"<{1e6 * floor:g}" if e[k] < floor else f"{1e6 * e[k]:.4g}"
+            for k in ("mujoco", "analytic")
+        )
 
     for name in ("agrosim", "baseline"):
         for f in s["fruits"]:
@@ -1188,7 +1261,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--strict",
         action="store_true",
-        help="stop at a case that goes unstable (default: its row says so)",
+        help="stop at a case that goes unstable, or whose numbers the model cannot vouch for "
+        "(a sagging arm, one that cannot rest, a mode faster than the samples; default: its row "
+        "says so)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     _common_args(p, "write results.csv and plots")
@@ -1274,6 +1349,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _check_mujoco_gl() -> None:
+    """A ``MUJOCO_GL`` that importing MuJoCo would refuse, as one line before any import."""
+    given = os.environ.get("MUJOCO_GL", "")
+    value = given.lower().strip()
+    if value and value not in (*choices.MUJOCO_GL_VALUES, *choices.MUJOCO_GL_OFF):
+        raise AgrosimError(
+            f"MUJOCO_GL = {given!r} is not a value MuJoCo accepts; unset it, or set one of "
+            f"{', '.join(choices.MUJOCO_GL_VALUES[:3])} (or {choices.MUJOCO_GL_OFF[0]} where "
+            "nothing renders)"
+        )
+
+
 def _advice(exc: LimitError, a: argparse.Namespace) -> str:
     """What to change, in this command's flags, for a run refused by a limit."""
     if exc.setting == "timestep":
@@ -1290,9 +1377,19 @@ def _advice(exc: LimitError, a: argparse.Namespace) -> str:
     from agrosim.scenario.budget import format_bytes
 
     need = f" {format_bytes(1.25 * exc.value).replace(' ', '')}" if exc.value else ""
-    chunk = "use a smaller --chunk-size, " if "chunk" in str(exc) else ""
+    if a.command == "cycle":
+        return (
+            "make the task's motions shorter (dwell_s, fewer fruits) or its [limits] less "
+            f"tight, or raise --max-memory (e.g. --max-memory{need})"
+        )
+    text = str(exc)
+    one_case = "chunk of 1 case " in text
+    chunk = "use a smaller --chunk-size, " if "chunk" in text and not one_case else ""
     step = "a larger --timestep, " if getattr(a, "timestep", None) else ""
-    shorter = "make the run shorter (--tail, --vmax, --amax), " if a.command != "sweep" else ""
+    if a.command != "sweep" or one_case:
+        shorter = "make the run shorter (--tail, --vmax, --amax), "
+    else:
+        shorter = "sweep fewer values, " if "a sweep of" in text else ""
     return f"{chunk}{step}{shorter}or raise --max-memory (e.g. --max-memory{need})"
 
 
@@ -1324,6 +1421,7 @@ def _main(argv: Sequence[str] | None) -> int:
         out = getattr(a, "out", None)
         a.out_existed = bool(out and out.strip() and Path(out).exists())
         budget.current()  # a bad $AGROSIM_MAX_MEMORY or $AGROSIM_MAX_STEPS too
+        _check_mujoco_gl()
         with budget.limits(a.max_memory, a.max_steps):
             return int(a.func(a))
     except LimitError as exc:

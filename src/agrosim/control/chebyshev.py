@@ -83,6 +83,26 @@ class PiecewiseChebyshev:
             v += c[i]
         return v
 
+    def ppoly(self) -> tuple[Array, Array]:
+        """The cells as a piecewise polynomial in ``scipy.interpolate.PPoly``'s layout.
+
+        Returns:
+            (breaks (cells + 1,) [s], coefficients (degree + 1, cells, m)): on cell i the value is
+            Σ_k c[k, i] (t − breaks[i])^(degree − k), highest power first — each cell's polynomial
+            in x = (t − mid)/half re-expanded about its start, τ = t − start, x = τ/half − 1
+            (Horner's rule on the polynomials).
+        """
+        k = self._mono.shape[0]
+        half = self._half[:, None]
+        out = np.zeros_like(self._mono)  # ascending powers of τ while it is built
+        for a in self._mono:  # highest power of x first
+            shifted = np.zeros_like(out)
+            shifted[1:] = out[:-1] / half  # · τ/half
+            out = shifted - out  # · (τ/half − 1)
+            out[0] += a  # + a
+        breaks = np.append(self._starts, self._mid[-1] + self._half[-1])
+        return breaks, np.ascontiguousarray(out[::-1][:k])
+
     def scalar(self, t: float) -> Array:
         """The value at one time (m,), for integrators that ask one time at a time."""
         i = min(

@@ -330,6 +330,16 @@ class DriveCommand:
         """
         return PiecewiseChebyshev(self.values, (lo, hi), CHEBYSHEV_CELL_S, CHEBYSHEV_DEGREE).scalar
 
+    def piece_polynomial(self, lo: float, hi: float) -> tuple[Array, Array]:
+        """:meth:`interpolant`'s cells as a piecewise polynomial, for compiled integrators.
+
+        Returns:
+            (breaks (cells + 1,) [s], coefficients (degree + 1, cells, channels)) in
+            ``scipy.interpolate.PPoly``'s layout (:meth:`PiecewiseChebyshev.ppoly
+            <agrosim.control.chebyshev.PiecewiseChebyshev.ppoly>`).
+        """
+        return PiecewiseChebyshev(self.values, (lo, hi), CHEBYSHEV_CELL_S, CHEBYSHEV_DEGREE).ppoly()
+
     # --- the batched RK4 engine --------------------------------------------------------------
 
     def step_table(self, timestep_s: float, nstep: int) -> StepTable:

@@ -67,7 +67,13 @@ from agrosim.model.files import resolve
 from agrosim.physics.drives import configure_mujoco
 from agrosim.physics.two_inertia import unclipped_motor_torque
 from agrosim.plan import Outline, Plan, as_outline, as_plan
-from agrosim.scenario.budget import FLOAT_BYTES, available_cores, check_memory, check_threads
+from agrosim.scenario.budget import (
+    FLOAT_BYTES,
+    available_cores,
+    check_memory,
+    check_threads,
+    format_count,
+)
 
 FORCE_AT_LIMIT = 1e-12
 """A motor force within this fraction of τ_max is clipped (MuJoCo's clamp returns τ_max)."""
@@ -327,8 +333,9 @@ class MujocoEngine(EngineBase):
         B = len(plans)
         check_memory(
             need,
-            f"MuJoCo on {B} case{'s' if B != 1 else ''} ({nstep:,} steps of {dt:.4g} s"
-            f"{' each' if B != 1 else ''}, {nsample:,} samples)",
+            f"MuJoCo on {B} case{'s' if B != 1 else ''} ({format_count(nstep)} steps of "
+            f"{dt:.4g} s"
+            f"{' each' if B != 1 else ''}, {format_count(nsample)} samples)",
         )
         return nstep
 

@@ -57,7 +57,9 @@ def parse_size(text: str) -> int:
             "(e.g. 4G, 512M, 1.5GiB)"
         )
     value = float(m.group(1)) * _UNITS[(m.group(2) or "").lower()]
-    if not (math.isfinite(value) and value >= 1):
+    if not math.isfinite(value):
+        raise ScenarioError(f"memory size {text!r} is not finite; give a size such as 4G")
+    if value < 1:
         raise ScenarioError(f"memory size {text!r} must be at least 1 byte")
     return int(value)
 
@@ -131,6 +133,11 @@ def limits(memory_bytes: int | None = None, adaptive_steps: int | None = None) -
     finally:
         _override.clear()
         _override.update(saved)
+
+
+def format_count(n: float) -> str:
+    """A count for a message: ``12,345`` up to a billion, ``1.23e+15`` beyond."""
+    return f"{n:,.0f}" if n < 1e9 else f"{n:.3g}"
 
 
 def check_memory(need_bytes: float, what: str) -> None:

@@ -110,37 +110,44 @@ class Scenario:
             object.__setattr__(self, "shaper", kind)
         object.__setattr__(self, "start_m", _point("start", self.start_m))
         object.__setattr__(self, "end_m", _point("end", self.end_m))
-        for label, value, unit, allow_none, allow_zero in [
-            ("vmax", self.vmax_mps, "m/s", False, False),
-            ("amax", self.amax_mps2, "m/s²", False, False),
-            ("jmax", self.jmax_mps3, "m/s³", True, False),
-            ("stiffness", self.stiffness_nm_per_rad, "N·m/rad", True, False),
-            ("damping coefficient", self.damping_nms_per_rad, "N·m·s/rad", True, True),
-            ("payload", self.payload_kg, "kg", False, True),
-            ("tail", self.tail_s, "s", False, False),
-            ("controller mass scale", self.controller_mass_scale, RATIO, False, False),
-            (
-                "controller stiffness scale",
-                self.controller_stiffness_scale,
-                "(a ratio)",
-                False,
-                False,
-            ),
-            ("feedback gain", self.feedback_gain, RATIO, False, False),
+        for label, key, unit, allow_none, allow_zero in [
+            ("vmax", "vmax_mps", "m/s", False, False),
+            ("amax", "amax_mps2", "m/s²", False, False),
+            ("jmax", "jmax_mps3", "m/s³", True, False),
+            ("stiffness", "stiffness_nm_per_rad", "N·m/rad", True, False),
+            ("damping coefficient", "damping_nms_per_rad", "N·m·s/rad", True, True),
+            ("payload", "payload_kg", "kg", False, True),
+            ("tail", "tail_s", "s", False, False),
+            ("controller mass scale", "controller_mass_scale", RATIO, False, False),
+            ("controller stiffness scale", "controller_stiffness_scale", "(a ratio)", False, False),
+            ("feedback gain", "feedback_gain", RATIO, False, False),
         ]:
+            value = getattr(self, key)
             if value is None and allow_none:
                 continue
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ScenarioError(f"{label} = {value!r} must be a number {_in(unit)}")
-            low = ">= 0" if allow_zero else "> 0"
-            if not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
+            lowest = choices.SCENARIO_LOWER_LIMITS.get(key)
+            low = f">= {lowest:g}" if lowest else ">= 0" if allow_zero else "> 0"
+            high = choices.SCENARIO_UPPER_LIMITS.get(key)
+            if (
+                not math.isfinite(value)
+                or value < (lowest or 0)
+                or (value == 0 and not allow_zero)
+                or (high is not None and value > high)
+            ):
+                limit = f" and <= {high:g}" if high is not None else ""
                 raise ScenarioError(
-                    f"{label} = {value!r} {unit} is not allowed; it must be finite and {low}"
+                    f"{label} = {value!r} {unit} is not allowed; it must be finite, {low}{limit}"
                 )
         for choice in choices.SCENARIO_CHOICES:
             choice.check(getattr(self, choice.name))
         if not isinstance(self.name, str):
             raise ScenarioError(f"name = {self.name!r} must be a string")
+        if not self.name.isprintable():
+            raise ScenarioError(
+                f"name = {self.name!r} must be one line of printable text (it heads reports)"
+            )
         if self.jmax_mps3 is not None and self.profile not in JERK_LIMITED:
             raise ScenarioError(
                 f"jmax = {self.jmax_mps3!r} m/s³ applies to the "
@@ -263,8 +270,13 @@ def _in(unit: str) -> str:
 
 
 def _point(name: str, value: Any) -> tuple[float, float, float]:
+    items = value.tolist() if isinstance(value, np.ndarray) else value
+    if not isinstance(items, (list, tuple)) or not all(
+        isinstance(x, (int, float)) and not isinstance(x, bool) for x in items
+    ):  # not True for 1.0, nor "0.3" for 0.3
+        raise ScenarioError(f"{name} = {value!r} must be 3 numbers x y z in m")
     try:
-        arr = np.asarray(value, dtype=float)
+        arr = np.asarray(items, dtype=float)
     except (TypeError, ValueError):
         raise ScenarioError(f"{name} = {value!r} must be 3 numbers x y z in m") from None
     if arr.shape != (3,):
