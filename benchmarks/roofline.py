@@ -3,12 +3,12 @@
 Run: ``python benchmarks/roofline.py [--cases N]``.
 
 The work of one RK4 step of the arm is counted, not estimated: the kernel's own right-hand side
-(``agrosim.engines.kernel._accel`` with the derived equations, as the engine runs it) is executed
-once in pure Python on numbers that count every addition, multiplication, division and
-``math.sin``/``math.cos`` call; a step is four such evaluations plus the stage and update
-arithmetic, counted from the kernel's loop (six states: three stage predictions of one
-multiply-add each, and the weighted sum ``dt/6 (k1 + 2 k2 + 2 k3 + k4)`` of seven operations per
-state), 78 operations in all.
+(``agrosim.engines.kernel._accel`` with the derived equations, as the engine runs it, with the
+functions it inlines) is executed once in pure Python on numbers that count every addition,
+multiplication, division and ``math.sin``/``math.cos`` call; a step is four such evaluations
+plus the stage and update arithmetic, counted from the kernel's loop (six states: three stage
+predictions of one multiply-add each, and the weighted sum ``dt/6 (k1 + 2 k2 + 2 k3 + k4)`` of
+seven operations per state), 78 operations in all.
 
 This machine's rates are measured with kernels compiled by the same numba in the same run:
 
@@ -104,9 +104,10 @@ def count_rhs() -> dict[str, int]:
     p = [Counted(x) for x in rng.uniform(0.1, 1.0, kernel.N_PARAMS)]
     q, w, qc, wc = ([Counted(x) for x in rng.uniform(-1, 1, 3)] for _ in range(4))
     out = [0.0, 0.0, 0.0]
-    saved = {n: getattr(kernel, n) for n in ("math", "terms_scalar")}
+    saved = {n: getattr(kernel, n) for n in ("math", "terms_scalar", "terms_derived")}
     kernel.math = CountingMath()  # type: ignore[assignment]
     kernel.terms_scalar = kernel.terms_scalar.py_func  # type: ignore[assignment]
+    kernel.terms_derived = kernel.terms_derived.py_func  # type: ignore[assignment]
     Counted.ops = {"arith": 0, "trig": 0}
     try:
         kernel._accel.py_func(p, q, w, qc, wc, False, out)
