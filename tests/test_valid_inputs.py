@@ -22,10 +22,13 @@ TRIANGLES = [
     ("--variant", "I", "--vmax", "3", "--amax", "5"),  # too short to reach 3 m/s: a triangle
     ("--variant", "I", "--end", "0.5", "0.6", "0.0"),  # a 10 cm path
     ("--variant", "III", "--end", "0.5", "0.5", "0.001", "--profile", "sine"),  # 1 mm, sin² ramps
+    ("--vmax", "9.0", "--amax", "45"),  # Table 1's path at 9 m/s: once a CubicSpline crash
 ]
 
 
-@pytest.mark.parametrize("args", TRIANGLES, ids=["issue example", "10 cm", "1 mm sine"])
+@pytest.mark.parametrize(
+    "args", TRIANGLES, ids=["issue example", "10 cm", "1 mm sine", "9 m/s on Table 1's path"]
+)
 @pytest.mark.parametrize("engine", engines.names())
 def test_triangular_profiles_simulate_on_every_engine(args, engine):
     r = run("simulate", *args, "--tail", "0.05", "--engine", engine)
