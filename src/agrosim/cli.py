@@ -107,12 +107,17 @@ def _text(flag: str) -> Callable[[str], str]:
     return parse
 
 
+def _int(value: str) -> int:
+    """``value`` as a whole number, or argparse's one-line error."""
+    try:
+        return int(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{value!r} is not a whole number") from None
+
+
 def _whole(flag: str) -> Callable[[str], int]:
     def parse(value: str) -> int:
-        try:
-            n = int(value)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{value!r} is not a whole number") from None
+        n = _int(value)
         if n < 1:
             raise argparse.ArgumentTypeError(f"{flag} = {n} is not allowed; use a whole number ≥ 1")
         return n
@@ -121,10 +126,7 @@ def _whole(flag: str) -> Callable[[str], int]:
 
 
 def _threads(value: str) -> int:
-    try:
-        n = int(value)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{value!r} is not a whole number") from None
+    n = _int(value)
     from agrosim.scenario import budget
 
     try:
@@ -226,11 +228,9 @@ def _scenario_args(p: argparse.ArgumentParser) -> None:
     _control_args(g, many=False)
 
 
-def _positive_int(value: str) -> int:
-    try:
-        n = int(value)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{value!r} is not a whole number") from None
+def _pose_count(value: str) -> int:
+    """``modes --path --samples``: 2 to :data:`~agrosim.choices.MODES_ALONG_MAX_SAMPLES` poses."""
+    n = _int(value)
     if n < 2:
         raise argparse.ArgumentTypeError(f"{n} is too few; give at least 2")
     if n > choices.MODES_ALONG_MAX_SAMPLES:
@@ -1306,7 +1306,7 @@ def build_parser() -> argparse.ArgumentParser:
     _scenario_args(p)
     p.add_argument(
         "--samples",
-        type=_positive_int,
+        type=_pose_count,
         help=f"poses along the path (default {choices.MODES_ALONG_SAMPLES})",
     )
     _common_args(p, "write modes.json and workspace_map.png", out_required=False)
