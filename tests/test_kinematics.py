@@ -104,3 +104,17 @@ def test_closed_form_jacobian_solve_and_determinant(arm):
     np.testing.assert_allclose(jacobian_determinant(arm, q), np.linalg.det(J), atol=1e-12)
     x = jacobian_solve(arm, q, rhs)
     np.testing.assert_allclose(np.einsum("nij,nj->ni", J, x), rhs, atol=1e-9)
+
+
+@pytest.mark.parametrize("branch", ["up", "down"])
+def test_joint_motion_solves_the_jacobian_equations(arm, branch):
+    """The cylindrical closed form equals q̇ = J⁻¹ v and q̈ = J⁻¹ (a − J̇ q̇) by matrices."""
+    rng = np.random.default_rng(11)
+    q_true = random_joint_angles(rng, 400)
+    p = forward(arm, q_true)
+    v, a = rng.normal(0, 1, p.shape), rng.normal(0, 5, p.shape)
+    q, qd, qdd = joint_motion(arm, p, v, a, branch)
+    J = jacobian(arm, q)
+    np.testing.assert_allclose(np.einsum("nij,nj->ni", J, qd), v, atol=1e-9)
+    lhs = np.einsum("nij,nj->ni", J, qdd) + np.einsum("nij,nj->ni", jacobian_dot(arm, q, qd), qd)
+    np.testing.assert_allclose(lhs, a, atol=1e-8)

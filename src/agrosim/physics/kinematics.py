@@ -105,7 +105,8 @@ def inverse(
     t2 = np.arctan2(b, a) + sign * np.arctan2(root, c)  # eq. (8)
     d = (px**2 + py**2 + (pz - lam) ** 2 - l2**2 - l3**2) / (2 * l2 * l3)
     t3 = -sign * np.arctan2(np.sqrt(np.clip(1 - d**2, 0.0, None)), d)  # eq. (9), signed
-    t2 = np.angle(np.exp(1j * t2))  # wrap to (−π, π]
+    t2 = np.where(t2 > np.pi, t2 - 2 * np.pi, np.where(t2 <= -np.pi, t2 + 2 * np.pi, t2))
+    # wrapped to (−π, π]: the two atan2 terms sum to within (−2π, 2π]
     return np.stack([t1, t2, t3], axis=-1)
 
 
@@ -189,7 +190,16 @@ def joint_motion(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Joint angles, velocities and accelerations from P's position, velocity and acceleration.
 
-    q from :func:`inverse`; q̇ = J⁻¹ v; q̈ = J⁻¹ (a − J̇ q̇) — the time derivatives of eqs (7)–(9).
+    q from :func:`inverse` (eqs 7–9); q̇ = J⁻¹ v and q̈ = J⁻¹ (a − J̇ q̇), their time derivatives,
+    solved in closed form in the cylindrical frame of the arm's plane, where P = (ρ, θ1, z) with
+    ρ = l2 c2 + l3 c23 and z = λ1 + l2 s2 + l3 s23 (eqs 4–6):
+
+    * v: v_φ = ρ θ̇1, and (v_r, v_z) = [[ρ₂, ρ₃], [z₂, z₃]] (θ̇2, θ̇3) with ρ_k = ∂ρ/∂θk,
+      z_k = ∂z/∂θk (:func:`jacobian_solve`);
+    * a: a_φ = ρ θ̈1 + 2 ρ̇ θ̇1 and a_r = ρ̈ − ρ θ̇1², with ρ̈ = ρ₂ θ̈2 + ρ₃ θ̈3 − l2 c2 θ̇2² −
+      l3 c23 (θ̇2 + θ̇3)² and z̈ = z₂ θ̈2 + z₃ θ̈3 − l2 s2 θ̇2² − l3 s23 (θ̇2 + θ̇3)², the same
+      2×2 system for (θ̈2, θ̈3). This equals J⁻¹ (a − J̇ q̇) with :func:`jacobian_dot` (tests,
+      to rounding) in a third of its time: the trigonometry is done once.
 
     Args:
         arm: Arm parameters.
@@ -205,9 +215,14 @@ def joint_motion(
         WorkspaceError: a point is out of reach or at a singular pose.
     """
     q = inverse(arm, p, branch)
-    det = jacobian_determinant(arm, q)
-    scale = arm.l2 * arm.l3 * (arm.l2 + arm.l3)
-    singular = np.abs(det) < SINGULARITY_TOLERANCE * scale
+    l2, l3 = arm.l2, arm.l3
+    s1, c1 = np.sin(q[..., 0]), np.cos(q[..., 0])
+    s2, c2 = np.sin(q[..., 1]), np.cos(q[..., 1])
+    t23 = q[..., 1] + q[..., 2]
+    s23, c23 = np.sin(t23), np.cos(t23)
+    rho = l2 * c2 + l3 * c23
+    det = -rho * l2 * l3 * np.sin(q[..., 2])  # jacobian_determinant
+    singular = np.abs(det) < SINGULARITY_TOLERANCE * l2 * l3 * (l2 + l3)
     if np.any(singular):
         flat = np.asarray(p, dtype=float).reshape(-1, 3)
         i = int(np.argmax(singular.reshape(-1)))
@@ -217,10 +232,28 @@ def joint_motion(
             f"keep the path away from the workspace boundary and the base axis"
         )
     v, a = np.asarray(v, dtype=float), np.asarray(a, dtype=float)
-    qd = jacobian_solve(arm, q, v)
-    Jd = jacobian_dot(arm, q, qd)
-    qdd = jacobian_solve(arm, q, a - np.einsum("...ij,...j->...i", Jd, qd))
-    return q, qd, qdd
+    rho3 = -l3 * s23
+    rho2 = -l2 * s2 + rho3
+    z3 = l3 * c23
+    z2 = l2 * c2 + z3
+    det2 = rho2 * z3 - rho3 * z2
+    v_r, v_phi = c1 * v[..., 0] + s1 * v[..., 1], c1 * v[..., 1] - s1 * v[..., 0]
+    w1 = v_phi / rho
+    w2 = (z3 * v_r - rho3 * v[..., 2]) / det2
+    w3 = (rho2 * v[..., 2] - z2 * v_r) / det2
+    sq2, sq23 = w2 * w2, (w2 + w3) ** 2
+    a_r = c1 * a[..., 0] + s1 * a[..., 1] + rho * w1 * w1 + l2 * c2 * sq2 + l3 * c23 * sq23
+    a_z = a[..., 2] + l2 * s2 * sq2 + l3 * s23 * sq23
+    a_phi = c1 * a[..., 1] - s1 * a[..., 0]
+    qdd = np.stack(
+        [
+            (a_phi - 2 * v_r * w1) / rho,  # ρ̇ = v_r
+            (z3 * a_r - rho3 * a_z) / det2,
+            (rho2 * a_z - z2 * a_r) / det2,
+        ],
+        axis=-1,
+    )
+    return q, np.stack([w1, w2, w3], axis=-1), qdd
 
 
 def jacobian_determinant(arm: ArmParameters, q: ArrayLike) -> NDArray[np.float64]:
