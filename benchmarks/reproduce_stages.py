@@ -5,7 +5,8 @@ Run: ``python benchmarks/reproduce_stages.py [--repeat N]``.
 Times every stage of :func:`agrosim.studies.reproduction.run_reproduction` as it runs, and, apart,
 what the modal and input-shaping work costs: the ring fit of the claims (one damped-sine fit of
 variant III's MuJoCo run) and the input-shaping study. Shares are of the whole study measured in
-the same run, since these machines are shared and noisy; the fastest of ``--repeat`` runs is kept.
+the same run, since these machines are shared and noisy; the fastest of ``--repeat`` runs is kept,
+each with the command and IK caches cleared first.
 """
 
 from __future__ import annotations
@@ -14,12 +15,14 @@ import argparse
 import time
 
 from agrosim import build_plan, engines, variant
+from agrosim.control.command import clear_cache
 from agrosim.studies.claims import braking_ring
 from agrosim.studies.reproduction import STAGES, run_reproduction
 
 
 def stage_times() -> tuple[dict[str, float], float]:
     marks: list[tuple[str, float]] = []
+    clear_cache()  # every repeat builds its commands and IK anew
     start = time.perf_counter()
     run_reproduction(stage=lambda name: marks.append((name, time.perf_counter())))
     end = time.perf_counter()

@@ -23,6 +23,7 @@ drive values build them once. Long arrays of times are evaluated block by block
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections import OrderedDict
@@ -45,7 +46,7 @@ from agrosim.model import ArmParameters
 from agrosim.physics.drives import Drive
 from agrosim.physics.two_inertia import TwoInertiaDrive
 from agrosim.scenario import Scenario
-from agrosim.scenario.path import Reference
+from agrosim.scenario.path import Reference, clear_ik_memo
 from agrosim.scenario.segments import ReferenceMotion
 
 Array = NDArray[np.float64]
@@ -217,6 +218,30 @@ class StepTable:
     lengths: Array
     """(N,): each interval's length [s]."""
 
+    @staticmethod
+    def empty(intervals: int, channels: int) -> StepTable:
+        """A table of ``intervals`` rows to fill (:meth:`DriveCommand.step_table`'s ``into``).
+
+        It keeps no node ``times`` (an empty array): its rows are all a kernel reads.
+        """
+        return StepTable(
+            np.empty(0),
+            np.empty((intervals, 3, channels)),
+            np.empty(intervals, dtype=np.int64),
+            np.empty(intervals),
+            np.empty(intervals),
+        )
+
+    def rows(self, lo: int, hi: int) -> StepTable:
+        """Rows ``lo`` to ``hi`` of an :meth:`empty` table, as a table of views."""
+        return StepTable(
+            self.times,
+            self.values[lo:hi],
+            self.step[lo:hi],
+            self.starts[lo:hi],
+            self.lengths[lo:hi],
+        )
+
 
 class DriveCommand:
     """The command of one scenario's drives, for the nominal arm (what the controller knows)."""
@@ -342,13 +367,30 @@ class DriveCommand:
 
     # --- the batched RK4 engine --------------------------------------------------------------
 
-    def step_table(self, timestep_s: float, nstep: int) -> StepTable:
+    def step_table(self, timestep_s: float, nstep: int, into: StepTable | None = None) -> StepTable:
         """The command on ``nstep`` steps of ``timestep_s`` with every breakpoint a node.
 
         Each interval [t_i, t_i+1] carries the command's values at t_i⁺, at its middle and at
         t_i+1⁻ — the stage values of one RK4 step, one-sided where the command jumps.
+
+        ``into`` (rows of a :meth:`StepTable.empty` table, :meth:`step_intervals` of them): the
+        table is written there and not kept, so that a batch's tables are built where its
+        kernel reads them, without a copy; else it is built once and kept.
         """
-        return self._tabulated("table", float(timestep_s), int(nstep), 0)  # type: ignore[return-value]
+        h, n = float(timestep_s), int(nstep)
+        if into is None:
+            return self._tabulated("table", h, n, 0)  # type: ignore[return-value]
+        if self._geometry_only:  # shared across plans: copied from the cache
+            cached = self._tabulated("table", h, n, 0)
+            assert isinstance(cached, StepTable)
+            for name in ("values", "step", "starts", "lengths"):
+                getattr(into, name)[...] = getattr(cached, name)
+            return into
+        return _build_table(self.values, self.breakpoints_s, h, n, into)
+
+    def step_intervals(self, timestep_s: float, nstep: int) -> int:
+        """Rows of :meth:`step_table`: the ``nstep`` steps and the breakpoints inside them."""
+        return _table_times(self.breakpoints_s, float(timestep_s), int(nstep))[0].size - 1
 
     # --- MuJoCo ------------------------------------------------------------------------------
 
@@ -452,28 +494,48 @@ def _reference_tabulated(
     return value
 
 
-def _build_table(
-    values: Callable[[Array], Array], breakpoints: tuple[float, ...], h: float, nstep: int
-) -> StepTable:
+@functools.lru_cache(maxsize=8)
+def _table_times(breakpoints: tuple[float, ...], h: float, nstep: int) -> tuple[Array, Array]:
+    """(node times (N + 1,) [s], whether each is a breakpoint off the grid), read-only."""
     grid = h * np.arange(nstep + 1)
     end = grid[-1]
     inside = np.array([b for b in breakpoints if 0 < b < end and not _on_grid(b, h)])
     times = np.sort(np.concatenate([grid, inside]))
     is_bp = np.isin(times, inside)
+    times.flags.writeable = is_bp.flags.writeable = False
+    return times, is_bp
+
+
+def _build_table(
+    values: Callable[[Array], Array],
+    breakpoints: tuple[float, ...],
+    h: float,
+    nstep: int,
+    into: StepTable | None = None,
+) -> StepTable:
+    times, is_bp = _table_times(breakpoints, h, nstep)
+    end = times[-1]
+    n = times.size - 1
     node_vals = values(times)
-    mids = values(0.5 * (times[1:] + times[:-1]))
-    left, right = node_vals[:-1].copy(), node_vals[1:].copy()
+    table = into.values if into is not None else np.empty((n, 3, node_vals.shape[-1]))
+    table[:, 0] = node_vals[:-1]
+    table[:, 1] = values(0.5 * (times[1:] + times[:-1]))
+    table[:, 2] = node_vals[1:]
     # One-sided values at breakpoints (also at grid nodes that are breakpoints).
     bp_all = np.array([b for b in breakpoints if 0 < b < end])
     if bp_all.size:
         at = np.flatnonzero(np.isin(np.round(times / h, 9), np.round(bp_all / h, 9)) | is_bp)
         at = at[(at > 0) & (at < times.size - 1)]
-        left[at] = values(times[at] + ONE_SIDED_S)
-        right[at - 1] = values(times[at] - ONE_SIDED_S)
-    table = np.stack([left, mids, right], axis=1)
+        table[at, 0] = values(times[at] + ONE_SIDED_S)
+        table[at - 1, 2] = values(times[at] - ONE_SIDED_S)
+    if into is not None:
+        into.step[...] = np.where(is_bp[1:], -1, np.round(times[1:] / h).astype(np.int64))
+        into.starts[...] = times[:-1]
+        into.lengths[...] = np.diff(times)
+        return into
     step = np.where(is_bp[1:], -1, np.round(times[1:] / h).astype(np.int64))
     starts, lengths = times[:-1].copy(), np.diff(times)
-    for a in (times, table, step, starts, lengths):
+    for a in (table, step, starts, lengths):
         a.flags.writeable = False
     return StepTable(times, table, step, starts, lengths)
 
@@ -505,8 +567,9 @@ def _step_means(
 
 
 def clear_cache() -> None:
-    """Forget every cached reference command (benchmarks measure cold builds with it)."""
+    """Forget every cached reference command and memoised IK (benchmarks measure cold builds)."""
     _TABLES.clear()
+    clear_ik_memo()
 
 
 def cached_bytes() -> int:

@@ -29,9 +29,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-import scipy
 from numpy.typing import NDArray
-from scipy.integrate import solve_ivp
 
 from agrosim import choices
 from agrosim.choices import AdaptiveSolver, Equations
@@ -173,7 +171,7 @@ class AnalyticEngine(EngineBase):
             "sample_period_s": self.sample_period_s,
             "rhs_evaluations": nfev,
             **plan.drive_settings(),
-            "scipy_version": scipy.__version__,
+            "scipy_version": _scipy_version(),
         }
         return SimulationResult(
             self.name, s, plan.duration_s, t_out, p_cmd, forward(arm, q_out), q_cmd, q_out, settings
@@ -181,6 +179,8 @@ class AnalyticEngine(EngineBase):
 
     def _scipy_piece(self, plan: Plan) -> Piece:
         """One piece under ``solve_ivp``'s DOP853, the right-hand side in Python."""
+        from scipy.integrate import solve_ivp
+
         s, arm = plan.scenario, plan.arm
         k, c = plan.stiffness_nm_per_rad, plan.damping_nms_per_rad
         equations = self.equations
@@ -209,11 +209,10 @@ class AnalyticEngine(EngineBase):
 
     def _compiled_piece(self, plan: Plan) -> Piece:
         """One piece under the compiled DOP853 (:mod:`agrosim.engines.kernel_dop853`)."""
-        from scipy.integrate._ivp import dop853_coefficients as tableau
-
         from agrosim.engines import kernel_dop853
         from agrosim.engines.rk4 import case_parameters
 
+        tableau = kernel_dop853.scipy_tableau()
         n = tableau.N_STAGES
         A, B, C = tableau.A[:n, :n].copy(), tableau.B.copy(), tableau.C[:n].copy()
         E3, E5 = tableau.E3.copy(), tableau.E5.copy()
@@ -254,3 +253,9 @@ class AnalyticEngine(EngineBase):
             return out, int(nfev)
 
         return piece
+
+
+def _scipy_version() -> str:
+    import scipy
+
+    return str(scipy.__version__)

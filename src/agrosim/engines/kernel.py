@@ -158,6 +158,7 @@ def record_errors(p, b, k, q1, q2, q3, p_cmd, t_motion, motion, total, norm):
 def integrate(
     params,
     q0,
+    offsets,
     lengths,
     tables,
     node_steps,
@@ -182,10 +183,12 @@ def integrate(
     Args:
         params: (B, N_PARAMS) case parameters.
         q0: (B, 3) initial link angles [rad] (at rest).
-        lengths: per case (a typed list), (N_b,) each interval's length [s].
-        tables: per case, (N_b, 3, 6) each interval's command (θ_cmd, θ̇_cmd) at its start⁺,
-            middle and end⁻ (the plan's own read-only table: no copy).
-        node_steps: per case, (N_b,) the uniform step index an interval ends on, or −1.
+        offsets: (B + 1,) case b's intervals are rows offsets[b] to offsets[b + 1] of the next
+            three (the cases' tables one after another: flat arrays, no typed list to compile).
+        lengths: (N,) each interval's length [s].
+        tables: (N, 3, 6) each interval's command (θ_cmd, θ̇_cmd) at its start⁺, middle and
+            end⁻.
+        node_steps: (N,) the uniform step index an interval ends on, or −1.
         p_cmd: (B, nsample, 3) commanded P at the samples [m].
         sample_period: Sample spacing [s].
         stride: Uniform steps per sample.
@@ -210,8 +213,8 @@ def integrate(
         last = min(nsample - 1, math.floor(p[T_END] / sample_period + 1e-9))
         diverged[b] = -1.0
         k = 0
-        ib = np.int64(b)  # prange's index is unsigned; typed lists take a signed one
-        length, table, node_step = lengths[ib], tables[ib], node_steps[ib]
+        lo, hi = offsets[b], offsets[b + 1]
+        length, table, node_step = lengths[lo:hi], tables[lo:hi], node_steps[lo:hi]
         end = length.size
         for n in range(end + 1):
             if k >= 0:  # at a sample: record it

@@ -19,7 +19,11 @@ evaluated by Horner's rule.
 
 from __future__ import annotations
 
+import functools
+import importlib.util
 import math
+from pathlib import Path
+from types import ModuleType
 
 import numba
 import numpy as np
@@ -37,6 +41,26 @@ ERROR_EXPONENT = -1.0 / 8.0
 
 OK, TOO_SMALL_STEP, NOT_FINITE = 0, 1, 2
 """The kernel's status codes."""
+
+
+@functools.cache
+def scipy_tableau() -> ModuleType:
+    """The DOP853 tableau of scipy (``scipy.integrate._ivp.dop853_coefficients``), one source.
+
+    Read from its file, which needs numpy alone, so that the compiled engine does not pay for
+    importing ``scipy.integrate`` (half a second); the package's own import if the file moved.
+    """
+    import scipy
+
+    path = Path(scipy.__file__).parent / "integrate" / "_ivp" / "dop853_coefficients.py"
+    spec = importlib.util.spec_from_file_location("agrosim._dop853_coefficients", path)
+    if spec is None or spec.loader is None or not path.is_file():  # pragma: no cover
+        from scipy.integrate._ivp import dop853_coefficients
+
+        return dop853_coefficients
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 @numba.njit(cache=True, inline="always")

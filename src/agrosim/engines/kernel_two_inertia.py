@@ -197,6 +197,7 @@ def _switch_time(p, y, tab, H, ta, tb, mode, i, bound, work, trial):
 def integrate(
     params,
     y0,
+    offsets,
     starts,
     lengths,
     tables,
@@ -223,11 +224,12 @@ def integrate(
     Args:
         params: (B, N_PARAMS) case parameters.
         y0: (B, 12) rest states (q, θ, q̇, θ̇).
-        starts: per case (a typed list), (N_b,) each interval's start time [s].
-        lengths: per case, (N_b,) each interval's length [s].
-        tables: per case, (N_b, 3, 9) each interval's (θ_cmd, θ̇_cmd, τ_ff) at its start⁺,
-            middle and end⁻ (the plan's own read-only table: no copy).
-        node_steps: per case, (N_b,) the uniform step index an interval ends on, or −1.
+        offsets: (B + 1,) case b's intervals are rows offsets[b] to offsets[b + 1] of the next
+            four (the cases' tables one after another: flat arrays, no typed list to compile).
+        starts: (N,) each interval's start time [s].
+        lengths: (N,) each interval's length [s].
+        tables: (N, 3, 9) each interval's (θ_cmd, θ̇_cmd, τ_ff) at its start⁺, middle and end⁻.
+        node_steps: (N,) the uniform step index an interval ends on, or −1.
         p_cmd: (B, nsample, 3) commanded P at the samples [m].
         sample_period: Sample spacing [s].
         stride: Uniform steps per sample.
@@ -258,8 +260,9 @@ def integrate(
         last = min(nsample - 1, math.floor(p[T_END] / sample_period + 1e-9))
         diverged[b] = -1.0
         switches[b] = 0
-        ib = np.int64(b)  # prange's index is unsigned; typed lists take a signed one
-        start, length, table, node_step = starts[ib], lengths[ib], tables[ib], node_steps[ib]
+        lo, hi = offsets[b], offsets[b + 1]
+        start, length, table = starts[lo:hi], lengths[lo:hi], tables[lo:hi]
+        node_step = node_steps[lo:hi]
         first, end = 0, length.size
         for i in range(3):
             mode[i] = _mode_after(p, mode, _torque(p, y, table[first, 0], i), i)

@@ -25,12 +25,11 @@ from typing import ClassVar
 
 import numba
 import numpy as np
-from numba.typed import List
 from numpy.typing import NDArray
 
 from agrosim import choices
 from agrosim.choices import Equations
-from agrosim.control.command import sampling_bytes, table_bytes
+from agrosim.control.command import StepTable, sampling_bytes, table_bytes
 from agrosim.engines import kernel, kernel_two_inertia
 from agrosim.engines.base import (
     BatchResult,
@@ -213,24 +212,25 @@ class Rk4Engine(EngineBase):
     ) -> tuple[float, int, int]:
         """(estimated peak memory [bytes], steps, samples) of one kernel call over ``plans``.
 
-        Per case and step: the step table the kernel reads, which each case keeps
-        (:func:`~agrosim.control.command.table_bytes`: 6 channels for the paper's drive, 9 for a
-        two-inertia drive); the table being built (twice that, and the block being sampled); the
-        commanded P and, for a time series, the samples (tests/test_budget.py checks the estimate
-        against ``tracemalloc``).
+        Per case and step of its own (each case runs to its own end): the step table the kernel
+        reads, the cases' tables one after another (:func:`~agrosim.control.command.table_bytes`:
+        6 channels for the paper's drive, 9 for a two-inertia drive); the table being built
+        (twice that, and the block being sampled). Per case and sample: the commanded P and,
+        for a time series, the samples (tests/test_budget.py checks the estimate against
+        ``tracemalloc``).
         """
         stride = steps_per_sample(self.sample_period_s, timestep_s)
-        end = max(p.end_time_s for p in plans)
-        nsample = math.floor(end / self.sample_period_s + 1e-9) + 1
-        nstep = (nsample - 1) * stride
+        own = [math.floor(p.end_time_s / self.sample_period_s + 1e-9) * stride for p in plans]
+        nstep = max(own)
+        nsample = nstep // stride + 1
         B = len(plans)
         two = any(p.two_inertia is not None for p in plans)
         per_step = table_bytes(9 if two else 6)
-        per_case = nstep * per_step + nsample * 3 * FLOAT_BYTES
+        kept = sum(own) * per_step + B * nsample * 3 * FLOAT_BYTES
         building = 2 * nstep * per_step + sampling_bytes(2 * nstep + 1)
         per_sample = SAMPLE_OUT_BYTES + (DRIVE_SAMPLE_BYTES if two else 0)
         outputs = nsample * per_sample if record else 0
-        return B * per_case + max(building, outputs), nstep, nsample
+        return kept + max(building, outputs), nstep, nsample
 
     def _check_memory(self, plans: Sequence[Outline], dt: float, record: bool) -> int:
         need, nstep, nsample = self.memory_bytes(plans, dt, record)
@@ -256,21 +256,27 @@ class Rk4Engine(EngineBase):
         ends = np.array([p.end_time_s for p in plans])
         t_samples = sample_times(float(ends.max()), self.sample_period_s)
         assert nstep == (t_samples.size - 1) * stride
-        tables = []
-        for plan in plans:
-            # Each case's command up to its own end only (the kernel stops there): in a batch of
-            # mixed durations the short cases do not pay for the longest one.
-            own = min(t_samples.size - 1, math.floor(plan.end_time_s / self.sample_period_s + 1e-9))
-            tables.append(plan.command.step_table(dt, own * stride))
-        # Every case's own table, passed as it is (no padding, no copy: mixed durations cost
-        # nothing and a sweep's tables stay in the plans' caches).
-        starts, lengths, table, node_step = List(), List(), List(), List()
-        for tab in tables:
-            starts.append(tab.starts)
-            lengths.append(tab.lengths)
-            table.append(tab.values)
-            node_step.append(tab.step)
-        p_cmd = np.stack([plan.p_cmd(t_samples) for plan in plans])
+        # Each case's command up to its own end only (the kernel stops there): in a batch of
+        # mixed durations the short cases do not pay for the longest one. The cases' tables are
+        # built one after another into one table the kernel slices by ``offsets`` (no copy).
+        own = [
+            min(t_samples.size - 1, math.floor(p.end_time_s / self.sample_period_s + 1e-9))
+            for p in plans
+        ]
+        offsets = np.zeros(B + 1, dtype=np.int64)
+        offsets[1:] = np.cumsum(
+            [p.command.step_intervals(dt, n * stride) for p, n in zip(plans, own, strict=True)]
+        )
+        joined = StepTable.empty(int(offsets[-1]), plans[0].command.channels)
+        p_cmd = np.empty((B, t_samples.size, 3))
+        for i, (plan, n) in enumerate(zip(plans, own, strict=True)):
+            rows = joined.rows(int(offsets[i]), int(offsets[i + 1]))
+            plan.command.step_table(dt, n * stride, into=rows)
+            # P rests at the line's end by then: its later samples (never read) repeat the last.
+            p_cmd[i, : n + 1] = plan.p_cmd(t_samples[: n + 1])
+            p_cmd[i, n + 1 :] = p_cmd[i, n]
+        starts, lengths, node_step = joined.starts, joined.lengths, joined.step
+        table = joined.values
         motion, total, final = np.zeros((B, 3)), np.zeros((B, 3)), np.zeros((B, 3))
         norm = np.zeros(B)
         diverged = np.empty(B)
@@ -296,7 +302,7 @@ class Rk4Engine(EngineBase):
             def paper() -> None:
                 threads()
                 kernel.integrate(
-                    params, q0, lengths, table, node_step, p_cmd, sample_period, stride,
+                    params, q0, offsets, lengths, table, node_step, p_cmd, sample_period, stride,
                     printed, motion, total, final, norm, diverged, record, q_samples,
                 )  # fmt: skip
 
@@ -316,8 +322,8 @@ class Rk4Engine(EngineBase):
         def two_inertia() -> None:
             threads()
             kernel_two_inertia.integrate(
-                params, y0, starts, lengths, table, node_step, p_cmd, sample_period, stride,
-                choices.RK4_SUBSTEPS_MAX, motion, total, final, norm, diverged, peak_torque,
+                params, y0, offsets, starts, lengths, table, node_step, p_cmd, sample_period,
+                stride, choices.RK4_SUBSTEPS_MAX, motion, total, final, norm, diverged, peak_torque,
                 saturated, peak_speed, switches, record, y_samples, u_samples,
             )  # fmt: skip
 

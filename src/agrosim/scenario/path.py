@@ -8,6 +8,8 @@ feedforward, their exact time derivatives up to the fourth (:meth:`Reference.jet
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -257,9 +259,16 @@ class Reference:
         Returns:
             (p [m], q [rad], q̇ [rad/s], q̈ [rad/s²]), each ``t.shape + (3,)``.
         """
+        t = np.asarray(t, dtype=float)
+        key = (self, arm.geometry(), t.shape, t.tobytes())
+        hit = _IK_MEMO.get(key)
+        if hit is not None:
+            return hit
         p, v, a = self.path.evaluate(t)
         q, qd, qdd = joint_motion(arm, p, v, a, self.branch)
-        return p, q, qd, qdd
+        out = (p, q, qd, qdd)
+        _IK_MEMO.put(key, out)
+        return out
 
     @property
     def continuous_derivatives(self) -> int:
@@ -285,3 +294,67 @@ class Reference:
     def p_cmd(self, t: ArrayLike) -> NDArray[np.float64]:
         """The commanded point P at times ``t`` [s], ``t.shape + (3,)`` [m]."""
         return self.path.evaluate(t)[0]
+
+
+IK_MEMO_BYTES = 64 * 1024**2
+"""Most memory :meth:`Reference.at`'s memo keeps [bytes] (results and keys)."""
+
+
+class _Memo:
+    """Results of :meth:`Reference.at` by (reference, geometry, times), newest last.
+
+    Every compensation, drive value and controller-model error of a study evaluates the same
+    reference at the same times (a step table's nodes and midpoints): the IK is done once. The
+    key holds the times' bytes, so a hit is an exact match, and the arrays handed out are
+    read-only. At most :data:`IK_MEMO_BYTES` are kept; the oldest entries go first.
+    """
+
+    def __init__(self, limit_bytes: int) -> None:
+        self.limit_bytes = limit_bytes
+        self._entries: OrderedDict[tuple[object, ...], tuple[NDArray[np.float64], ...]] = (
+            OrderedDict()
+        )
+        self._sizes: dict[tuple[object, ...], int] = {}
+        self._kept = 0
+        self._lock = threading.Lock()
+
+    def get(self, key: tuple[object, ...]) -> tuple[NDArray[np.float64], ...] | None:
+        with self._lock:
+            value = self._entries.get(key)
+            if value is not None:
+                self._entries.move_to_end(key)
+            return value
+
+    def put(self, key: tuple[object, ...], value: tuple[NDArray[np.float64], ...]) -> None:
+        size = sum(a.nbytes for a in value) + len(key[-1])  # type: ignore[arg-type]
+        if size > self.limit_bytes:
+            return
+        for a in value:
+            a.flags.writeable = False
+        with self._lock:
+            if key in self._entries:
+                return
+            self._entries[key] = value
+            self._sizes[key] = size
+            self._kept += size
+            while self._kept > self.limit_bytes:
+                old, _ = self._entries.popitem(last=False)
+                self._kept -= self._sizes.pop(old)
+
+    def clear(self) -> None:
+        with self._lock:
+            self._entries.clear()
+            self._sizes.clear()
+            self._kept = 0
+
+    @property
+    def kept_bytes(self) -> int:
+        return self._kept
+
+
+_IK_MEMO = _Memo(IK_MEMO_BYTES)
+
+
+def clear_ik_memo() -> None:
+    """Forget every memoised IK reference (benchmarks measure cold builds with it)."""
+    _IK_MEMO.clear()
