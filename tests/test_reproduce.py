@@ -234,3 +234,27 @@ def test_the_real_drive_frontier_is_finite_and_says_why(study):
         assert all(a > b for a, b in itertools.pairwise(gaps))
     assert real["numerics"]["real_drive"]["max_m"] < 1e-6
     assert real["numerics"]["paper_drive"]["max_m"] < 1e-6
+
+
+def test_the_parts_run_beside_the_rest_give_what_they_give_in_one_process(study):
+    """``reproduce`` runs input shaping and the real drive in a second process; here, in this."""
+    from agrosim.studies import drives as real
+    from agrosim.studies.reproduction import _beside
+
+    _, summary = study
+    shaping, _, real_part = _beside(None, real.preset())
+
+    def same(d: object) -> object:
+        text = json.dumps(d, default=float)
+        return _drop_times(json.loads(text))
+
+    assert same(shaping.summary()) == same(summary["shaping"])
+    assert same(real_part.summary()) == same(summary["real_drive"])
+
+
+def _drop_times(d: object) -> object:
+    if isinstance(d, dict):
+        return {k: _drop_times(v) for k, v in d.items() if k != "elapsed_s"}
+    if isinstance(d, list):
+        return [_drop_times(v) for v in d]
+    return d

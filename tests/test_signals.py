@@ -236,3 +236,26 @@ def test_ctrl_c_to_the_whole_group_is_one_line_too(tmp_path):
     _, err = p.communicate(timeout=60)
     assert_stopped(p, signal.SIGINT, err)
     assert not out.exists()
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_reproduce_stops_its_second_process(tmp_path, sig):
+    out = tmp_path / "o"
+    p = subprocess.Popen(
+        [sys.executable, "-m", "agrosim", "reproduce", "--quiet", "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env(),
+        start_new_session=True,
+    )  # fmt: skip
+    wait_for(p, lambda: bool(children(p.pid)))
+    second = children(p.pid)
+    time.sleep(1.0)  # both processes at work
+    if sig == signal.SIGINT:  # Ctrl-C in a terminal: the whole group gets it
+        os.killpg(p.pid, sig)
+        _, err = p.communicate(timeout=60)
+    else:
+        err, _ = interrupt(p, sig)
+    assert_stopped(p, sig, err)
+    assert len(err.strip().splitlines()) == 1, err  # the second process says nothing
+    time.sleep(0.5)
+    assert not any(alive(c) for c in second), second
+    assert not out.exists()

@@ -377,6 +377,9 @@ PAPER_MAX_DZ_M = {"I": 5.836e-3, "II": 0.023, "III": 0.045}
 """The paper's max Δp_z per Table 1 variant [m] (section "Wnioski")."""
 REPRODUCTION_TOLERANCE = 0.05
 """Relative difference under which a published maximum counts as reproduced."""
+REPRODUCTION_PROCESSES = 2
+"""Processes ``agrosim reproduce`` runs in: its input-shaping and real-drive parts beside the rest
+(:mod:`agrosim.studies.beside`) when two cores are there; 1 runs everything in one."""
 TOLERANCES_M = (1e-3, 2e-3, 5e-3)
 """Gripper tolerances of the speed–accuracy frontier [m]."""
 FRONTIER_SEARCH_VMAX_MPS = (0.05, 12.0)

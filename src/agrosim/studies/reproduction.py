@@ -12,6 +12,7 @@ from the result.
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -34,8 +35,10 @@ from agrosim.model import ArmParameters
 from agrosim.physics.two_inertia import TwoInertiaDrive
 from agrosim.plan import build_plan
 from agrosim.scenario import TABLE1_VARIANTS, variant
+from agrosim.scenario.budget import available_cores
 from agrosim.studies import drives as real
 from agrosim.studies.audit import audit_report
+from agrosim.studies.beside import Beside
 from agrosim.studies.claims import Claim, braking_ring, judge_claims
 from agrosim.studies.factorial import (
     QUANTITIES,
@@ -94,6 +97,11 @@ class Reproduction:
     shaping: ShapingStudy
     real_drive: RealDrive
     elapsed_s: float
+    """The whole study's wall time [s]."""
+    stage_s: dict[str, float]
+    """Each stage's own time [s], measured in the process it ran in (:data:`STAGES`; the
+    input-shaping and real-drive parts may run beside the rest, so these can add up to more
+    than :attr:`elapsed_s`)."""
 
     @property
     def best(self) -> ChoiceResult:
@@ -145,6 +153,7 @@ class Reproduction:
             **self.ringing(),
             "shaping": self.shaping.summary(),
             "elapsed_s": self.elapsed_s,
+            "stage_s": self.stage_s,
         }
 
     @property
@@ -289,14 +298,18 @@ class RealDrive:
 
 
 def real_drive_study(
-    drive: TwoInertiaDrive, model: str | Path | None, paper_robust: list[dict[str, Any]]
+    drive: TwoInertiaDrive,
+    model: str | Path | None,
+    paper_robust: list[dict[str, Any]] | None = None,
 ) -> RealDrive:
     """The real-drive part of the study, on the batched engine throughout.
 
-    ``paper_robust`` is the paper drive's robustness table of the same run, whose numerics this
-    checks too.
+    ``paper_robust`` is the paper drive's robustness table of the same run (``None``: computed
+    here, the same table), whose numerics this checks too.
     """
     t0 = time.perf_counter()
+    if paper_robust is None:
+        paper_robust = robustness(model=model)
     profile = REAL_DRIVE_PROFILE
     robust = robustness(model=model, drive=drive, profile=profile)
     halved = robustness(model=model, drive=drive, profile=profile, timestep_s=RK4_TIMESTEP_S / 2)
@@ -326,11 +339,21 @@ def real_drive_study(
     )
 
 
+def _beside(
+    model: str | Path | None, drive: TwoInertiaDrive
+) -> tuple[ShapingStudy, float, RealDrive]:
+    """The parts that need nothing from the rest: input shaping (and its time [s]), real drive."""
+    t0 = time.perf_counter()
+    shaping = shaping_study(model)
+    return shaping, time.perf_counter() - t0, real_drive_study(drive, model)
+
+
 def run_reproduction(
     model: str | Path | None = None,
     compensation: str = DEFAULT_COMPENSATION,
     stage: Callable[[str], None] | None = None,
     drive: TwoInertiaDrive | None = None,
+    processes: int = choices.REPRODUCTION_PROCESSES,
 ) -> Reproduction:
     """Run the whole study on the arm of ``model``; ``stage(name)`` is told as each stage starts.
 
@@ -339,43 +362,72 @@ def run_reproduction(
     runs and ``drive`` (``None``: the paper's) drives them; the factorial always uses the
     paper's setup. The real-drive part uses ``drive``, or the shipped preset when it is the
     paper's.
+
+    With ``processes`` = 2 (and two cores to run on) the input-shaping and real-drive parts run
+    in a second process beside the rest (:mod:`agrosim.studies.beside`); 1 runs every stage
+    here, one after another. The results are the same.
     """
     t_start = time.perf_counter()
     tell = stage or (lambda _name: None)
-    tell(STAGES[0])
-    mj, an = get("mujoco"), get("analytic")
-    runs_mj: dict[str, SimulationResult] = {}
-    runs_an: dict[str, SimulationResult] = {}
-    for v in TABLE1_VARIANTS:
-        plan = build_plan(variant(v, compensation=compensation, drive=drive), model)
-        runs_mj[v] = mj.simulate(plan)
-        runs_an[v] = an.simulate(plan)
-    tell(STAGES[1])
-    audit = audit_report(model)
-    tell(STAGES[2])
-    factorial = choice_study(model)
-    tell(STAGES[3])
-    fit = fit_drives(model, {**factorial[0].choice, "equations": "derived"})
-    valley = fit_valley(model, fit)
-    tell(STAGES[4])
-    plan_i = build_plan(variant("I"), model)
-    arm = plan_i.nominal
-    k_fit, c_fit = (float(fit.choice[n]) for n in ("stiffness_nm_per_rad", "damping_nms_per_rad"))
-    modes_fit = fit_modes(arm, plan_i.scenario, k_fit, c_fit)
-    k0, c0 = float(arm.stiffness_nm_per_rad[0]), float(arm.damping_nms_per_rad[0])
-    modes_paper = fit_modes(arm, plan_i.scenario, k0, c0)
-    ring = braking_ring(arm, runs_mj["III"])
-    claims = judge_claims(arm, runs_mj, ring)
-    tell(STAGES[5])
-    robust = robustness(model=model)
-    front = frontier(model=model)
-    front_err = frontier(
-        compensations=("feedforward", "feedback"), perturbation=FRONTIER_MODEL_ERROR, model=model
-    )
-    tell(STAGES[6])
-    shaping = shaping_study(model)
-    tell(STAGES[7])
-    real_part = real_drive_study(drive or real.preset(), model, robust)
+    real_drive = drive or real.preset()
+    parts: dict[str, float] = {}
+    with contextlib.ExitStack() as stack:
+        other = (
+            stack.enter_context(Beside(_beside, model, real_drive))
+            if processes > 1 and available_cores() > 1
+            else None
+        )
+
+        def timed(name: str) -> None:
+            tell(name)
+            parts[name] = time.perf_counter()
+
+        timed(STAGES[0])
+        mj, an = get("mujoco"), get("analytic")
+        runs_mj: dict[str, SimulationResult] = {}
+        runs_an: dict[str, SimulationResult] = {}
+        for v in TABLE1_VARIANTS:
+            plan = build_plan(variant(v, compensation=compensation, drive=drive), model)
+            runs_mj[v] = mj.simulate(plan)
+            runs_an[v] = an.simulate(plan)
+        timed(STAGES[1])
+        audit = audit_report(model)
+        timed(STAGES[2])
+        factorial = choice_study(model)
+        timed(STAGES[3])
+        fit = fit_drives(model, {**factorial[0].choice, "equations": "derived"})
+        valley = fit_valley(model, fit)
+        timed(STAGES[4])
+        plan_i = build_plan(variant("I"), model)
+        arm = plan_i.nominal
+        k_fit, c_fit = (
+            float(fit.choice[n]) for n in ("stiffness_nm_per_rad", "damping_nms_per_rad")
+        )
+        modes_fit = fit_modes(arm, plan_i.scenario, k_fit, c_fit)
+        k0, c0 = float(arm.stiffness_nm_per_rad[0]), float(arm.damping_nms_per_rad[0])
+        modes_paper = fit_modes(arm, plan_i.scenario, k0, c0)
+        ring = braking_ring(arm, runs_mj["III"])
+        claims = judge_claims(arm, runs_mj, ring)
+        timed(STAGES[5])
+        robust = robustness(model=model)
+        front = frontier(model=model)
+        front_err = frontier(
+            compensations=("feedforward", "feedback"),
+            perturbation=FRONTIER_MODEL_ERROR,
+            model=model,
+        )
+        timed(STAGES[6])
+        if other is not None:
+            shaping, shaping_s, real_part = other.result()
+            tell(STAGES[7])
+        else:
+            shaping = shaping_study(model)
+            shaping_s = time.perf_counter() - parts[STAGES[6]]
+            tell(STAGES[7])
+            real_part = real_drive_study(real_drive, model, robust)
+    marks = [*(parts[n] for n in STAGES[:6]), parts[STAGES[6]]]
+    own = {n: b - a for n, a, b in zip(STAGES[:6], marks[:-1], marks[1:], strict=True)}
+    own |= {STAGES[6]: shaping_s, STAGES[7]: real_part.elapsed_s}
     return Reproduction(
         arm,
         runs_mj["I"].scenario.compensation_label,
@@ -395,4 +447,5 @@ def run_reproduction(
         shaping,
         real_part,
         time.perf_counter() - t_start,
+        own,
     )

@@ -1,0 +1,79 @@
+"""The second process of a study (:mod:`agrosim.studies.beside`): results, errors, limits, ends."""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+import time
+
+import pytest
+
+from agrosim.errors import ScenarioError
+from agrosim.scenario import budget
+from agrosim.studies.beside import Beside
+from clirun import env
+
+
+def test_the_result_comes_back():
+    with Beside(math.factorial, 25) as b:
+        assert b.result() == math.factorial(25)
+
+
+def test_an_error_is_raised_again_with_its_message():
+    with Beside(budget.parse_size, "lots") as b, pytest.raises(ScenarioError, match="'lots'"):
+        b.result()
+
+
+def test_it_gets_half_the_memory_limit_and_the_same_step_limit():
+    with budget.limits(memory_bytes=1000, adaptive_steps=77), Beside(budget.current) as b:
+        assert b.result() == budget.Limits(500, 77)
+
+
+def test_its_kernels_use_half_the_cores():
+    with Beside(os.getenv, "NUMBA_NUM_THREADS") as b:
+        assert b.result() == str(max(1, budget.available_cores() // 2))
+
+
+def test_leaving_the_block_ends_a_process_still_at_work():
+    t = time.monotonic()
+    with Beside(time.sleep, 600) as b:
+        pid = b._process.pid
+    assert time.monotonic() - t < 10
+    assert b._process.returncode is not None, pid
+
+
+def test_a_script_without_a_main_guard_can_use_it(tmp_path):
+    script = tmp_path / "plain.py"
+    script.write_text(
+        "import math\nfrom agrosim.studies.beside import Beside\n"
+        "with Beside(math.comb, 10, 3) as b:\n    print(b.result())\n"
+    )
+    r = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, env=env(), timeout=120
+    )
+    assert r.returncode == 0 and r.stdout.strip() == "120", r.stderr
+
+
+def test_it_ends_when_its_parent_is_killed(tmp_path):
+    code = (
+        "import time, sys\nfrom agrosim.studies.beside import Beside\n"
+        "b = Beside(time.sleep, 600)\nprint(b._process.pid, flush=True)\ntime.sleep(600)\n"
+    )
+    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, env=env())
+    assert p.stdout is not None
+    child = int(p.stdout.readline())
+    p.kill()
+    p.wait()
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline:
+        try:
+            state = open(f"/proc/{child}/stat").read().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            break
+        if state == "Z":
+            break
+        time.sleep(0.05)
+    else:
+        pytest.fail(f"process {child} outlived its killed parent")
