@@ -6,8 +6,10 @@ Every figure is the median wall time of N fresh processes, measured in this run 
 ``python -c pass`` (these machines are shared and noisy, so the bare interpreter is the
 baseline). Targets: ``agrosim --help`` and argument errors within 0.3 s of the bare interpreter
 (arguments are checked before MuJoCo, Pinocchio, numba, Dask or matplotlib is imported);
-``agrosim simulate --variant III --out DIR`` on MuJoCo in at most 0.7 s, beside its floor (the
-imports of numpy, MuJoCo and matplotlib and one Agg figure, in a script); the numba kernels
+``agrosim simulate --variant III --out DIR`` on MuJoCo in at most 0.7 s and on the adaptive
+analytic engine in at most 1.2 s, beside their floor (the imports of numpy, MuJoCo and
+matplotlib and one Agg figure, in a script); ``agrosim reproduce --out DIR`` in at most 5 s
+(median of ``--repeat-reproduce`` runs, 1 by default: a run takes seconds); the numba kernels
 compiled once and cached (``cache=True``): a warm run (cache filled) against a cold one (an
 empty ``NUMBA_CACHE_DIR``).
 """
@@ -71,7 +73,11 @@ def readme_table(rows: list[tuple[str, str, float, bool]], bare: float) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5, help="runs per figure (median)")
-    n = parser.parse_args().repeat
+    parser.add_argument(
+        "--repeat-reproduce", type=int, default=1, help="runs of `reproduce` (median)"
+    )
+    args = parser.parse_args()
+    n = args.repeat
     work = Path(tempfile.mkdtemp(prefix="agrosim-cli-bench-"))
     env = {k: v for k, v in os.environ.items() if not k.startswith("AGROSIM_")}
     agrosim = [PY, "-m", "agrosim"]
@@ -114,9 +120,17 @@ def main() -> None:
             lambda: wall([*agrosim, "simulate", "--variant", "III", "--out", str(out)], env), n
         )
         rows.append(("`simulate --variant III --out DIR` (MuJoCo)", "≤ 0.70 s", t, t <= 0.70))
+        out_an = work / "III-analytic"
+        analytic = [*agrosim, "simulate", "--variant", "III", "--engine", "analytic"]
+        t = median(lambda: wall([*analytic, "--out", str(out_an)], env), n)
+        rows.append(("`simulate … --engine analytic --out DIR`", "≤ 1.20 s", t, t <= 1.20))
         rows.append(
-            ("… its floor: import numpy, mujoco, matplotlib; one Agg figure", "—", floor_t, True)
+            ("… their floor: import numpy, mujoco, matplotlib; one Agg figure", "—", floor_t, True)
         )
+        out_rep = work / "reproduce"
+        reproduce = [*agrosim, "reproduce", "--quiet", "--out", str(out_rep)]
+        t = median(lambda: wall(reproduce, env), args.repeat_reproduce)
+        rows.append(("`reproduce --out DIR` (the whole study)", "≤ 5.00 s", t, t <= 5.0))
         rk4 = [*agrosim, "simulate", "--variant", "III", "--engine", "analytic-rk4"]
         colds, warms = [], []
         for _ in range(n):

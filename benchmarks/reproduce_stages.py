@@ -1,62 +1,62 @@
-"""Reproduce benchmark: the wall time of each stage of ``agrosim reproduce``, in one run.
+"""Reproduce benchmark: what each stage of ``agrosim reproduce`` costs, and what running its
+independent parts beside the rest gains, measured in one run.
 
 Run: ``python benchmarks/reproduce_stages.py [--repeat N]``.
 
-Times every stage of :func:`agrosim.studies.reproduction.run_reproduction` as it runs, and, apart,
-what the modal and input-shaping work costs: the ring fit of the claims (one damped-sine fit of
-variant III's MuJoCo run) and the input-shaping study. Shares are of the whole study measured in
-the same run, since these machines are shared and noisy; the fastest of ``--repeat`` runs is kept,
-each with the command and IK caches cleared first.
+Runs :func:`agrosim.studies.reproduction.run_reproduction` with its input-shaping and real-drive
+parts in a second process (the default, :data:`agrosim.choices.REPRODUCTION_PROCESSES`) and in
+one process, alternately, ``--repeat`` times each, the command and IK caches cleared before
+every run; keeps the fastest of each (these machines are shared and noisy, so the one-process
+run of the same session is the baseline). Prints each stage's own time (measured in the process
+it ran in), the study's wall time both ways, the ratio, and the time writing the report takes
+(figures, Markdown, HTML). The whole command, imports included, is
+``benchmarks/cli_benchmark.py``'s row against the 5 s target.
 """
 
 from __future__ import annotations
 
 import argparse
+import tempfile
 import time
 
-from agrosim import build_plan, engines, variant
 from agrosim.control.command import clear_cache
-from agrosim.studies.claims import braking_ring
-from agrosim.studies.reproduction import STAGES, run_reproduction
+from agrosim.studies.reproduction import STAGES, Reproduction, run_reproduction
 
 
-def stage_times() -> tuple[dict[str, float], float]:
-    marks: list[tuple[str, float]] = []
-    clear_cache()  # every repeat builds its commands and IK anew
+def timed_run(processes: int) -> tuple[Reproduction, float]:
+    clear_cache()  # every run builds its commands and IK anew
     start = time.perf_counter()
-    run_reproduction(stage=lambda name: marks.append((name, time.perf_counter())))
-    end = time.perf_counter()
-    times = {}
-    for (name, t0), (_, t1) in zip(marks, [*marks[1:], ("", end)], strict=True):
-        times[name] = t1 - t0
-    return times, end - start
+    study = run_reproduction(processes=processes)
+    return study, time.perf_counter() - start
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--repeat", type=int, default=2)
-    args = ap.parse_args()
-    best: tuple[dict[str, float], float] | None = None
-    for _ in range(args.repeat):
-        times, total = stage_times()
-        if best is None or total < best[1]:
-            best = (times, total)
-    assert best is not None
-    times, total = best
-    plan = build_plan(variant("III"))
-    run = engines.get("mujoco").simulate(plan)
-    t0 = time.perf_counter()
-    braking_ring(plan.nominal, run)
-    ring = time.perf_counter() - t0
-    print(f"agrosim reproduce, fastest of {args.repeat}: {total:.2f} s")
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=2, help="runs each way (the fastest is kept)")
+    n = ap.parse_args().repeat
+    timed_run(1)  # numba's cache and the OS's file cache warm, not measured
+    best: dict[int, tuple[Reproduction, float]] = {}
+    for _ in range(n):
+        for processes in (2, 1):
+            study, wall = timed_run(processes)
+            if processes not in best or wall < best[processes][1]:
+                best[processes] = (study, wall)
+    (beside, t2), (_, t1) = best[2], best[1]
+    from agrosim.outputs.reproduction_report import write_reproduction
+
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        write_reproduction(tmp, beside)
+        writing = time.perf_counter() - t0
+    print(f"agrosim reproduce's study, fastest of {n} each way")
+    print("| stage | own time | process |")
+    print("|---|---|---|")
     for name in STAGES:
-        print(f"  {name:55s} {times[name]:6.2f} s  {100 * times[name] / total:5.1f} %")
-    shaping = times[STAGES[-1]]
-    print(f"  of which the ring fit in 'checking the claims'        {ring:6.2f} s")
-    print(
-        f"modes and shaping together: {shaping + ring:.2f} s = "
-        f"{100 * (shaping + ring) / total:.1f} % of the study"
-    )
+        where = "second" if name in STAGES[6:] else "first"
+        print(f"| {name} | {beside.stage_s[name]:.2f} s | {where} |")
+    print()
+    print(f"study, two processes: {t2:.2f} s; one process: {t1:.2f} s ({t1 / t2:.2f}× faster)")
+    print(f"writing the report (9 figures, Markdown, HTML, summary.json): {writing:.2f} s")
 
 
 if __name__ == "__main__":

@@ -495,7 +495,9 @@ def _reference_tabulated(
 
 
 @functools.lru_cache(maxsize=8)
-def _table_times(breakpoints: tuple[float, ...], h: float, nstep: int) -> tuple[Array, Array]:
+def _table_times(
+    breakpoints: tuple[float, ...], h: float, nstep: int
+) -> tuple[Array, NDArray[np.bool_]]:
     """(node times (N + 1,) [s], whether each is a breakpoint off the grid), read-only."""
     grid = h * np.arange(nstep + 1)
     end = grid[-1]

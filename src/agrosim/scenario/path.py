@@ -263,7 +263,7 @@ class Reference:
         key = (self, arm.geometry(), t.shape, t.tobytes())
         hit = _IK_MEMO.get(key)
         if hit is not None:
-            return hit
+            return hit[0], hit[1], hit[2], hit[3]
         p, v, a = self.path.evaluate(t)
         q, qd, qdd = joint_motion(arm, p, v, a, self.branch)
         out = (p, q, qd, qdd)

@@ -148,8 +148,8 @@ def _serve(fd: int, parent: int) -> None:
     try:
         data = pickle.dumps(value)
     except (pickle.PicklingError, TypeError, AttributeError):
-        exc = value[1]
-        data = pickle.dumps(("error", AgrosimError(f"{type(exc).__name__}: {exc}")))
+        what = value[1]
+        data = pickle.dumps(("error", AgrosimError(f"{type(what).__name__}: {what}")))
     try:
         out.write(data)
         out.close()
