@@ -118,3 +118,42 @@ def test_joint_motion_solves_the_jacobian_equations(arm, branch):
     np.testing.assert_allclose(np.einsum("nij,nj->ni", J, qd), v, atol=1e-9)
     lhs = np.einsum("nij,nj->ni", J, qdd) + np.einsum("nij,nj->ni", jacobian_dot(arm, q, qd), qd)
     np.testing.assert_allclose(lhs, a, atol=1e-8)
+
+
+@pytest.mark.parametrize("branch", ["up", "down"])
+@pytest.mark.parametrize("name", ["I", "II", "III"])
+def test_the_compiled_line_ik_is_numpys(arm, branch, name):
+    """Reference.at's compiled path (numba loaded) equals the numpy functions to rounding."""
+    from agrosim.physics.kinematics_kernel import compiled_line_motion
+
+    s = variant(name, branch=branch)
+    ref = s.motion
+    t = np.linspace(-0.1, s.duration_s + 0.1, 3001)
+    p, v, a = ref.path.evaluate(t)
+    want = (p, *joint_motion(arm, p, v, a, branch))
+    sv, sd, sdd = ref.path.profile.evaluate(t)
+    sign = 1.0 if branch == "up" else -1.0
+    got = compiled_line_motion(
+        np.asarray(ref.path.start_m, float), ref.path.direction, sv, sd, sdd,
+        arm.l2, arm.l3, arm.lambda1, sign,
+    )  # fmt: skip
+    assert got is not None
+    for g, w in zip(got, want, strict=True):
+        np.testing.assert_allclose(g, w, rtol=1e-12, atol=1e-12)
+
+
+def test_the_compiled_line_ik_leaves_refusals_to_numpy(arm):
+    from agrosim.physics.kinematics_kernel import compiled_line_motion
+
+    one = np.ones(1)
+    for start in ([3.0, 0.0, 1.0], [0.0, 0.0, 0.5], [np.nan, 0.0, 0.5], [2.0, 0.0, 1.0]):
+        got = compiled_line_motion(
+            np.array(start), np.array([0.0, 1.0, 0.0]), 0 * one, one, one,
+            arm.l2, arm.l3, arm.lambda1, 1.0,
+        )  # fmt: skip
+        assert got is None, start
+    from agrosim.scenario.path import LinePath, Reference
+
+    far = LinePath.with_limits((0.5, 0.5, 0.0), (3.0, 0.0, 1.0), 1.0, 5.0)
+    with pytest.raises(WorkspaceError, match="reachable distances"):
+        Reference(far).at(arm, np.linspace(0, far.duration_s, 50))
