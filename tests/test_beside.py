@@ -28,7 +28,8 @@ def test_an_error_is_raised_again_with_its_message():
 
 def test_it_gets_half_the_memory_limit_and_the_same_step_limit():
     with budget.limits(memory_bytes=1000, adaptive_steps=77), Beside(budget.current) as b:
-        assert b.result() == budget.Limits(500, 77)
+        threads = max(1, budget.available_cores() // 2)
+        assert b.result() == budget.Limits(500, 77, threads)
 
 
 def test_its_kernels_use_half_the_cores():
@@ -77,3 +78,11 @@ def test_it_ends_when_its_parent_is_killed(tmp_path):
         time.sleep(0.05)
     else:
         pytest.fail(f"process {child} outlived its killed parent")
+
+
+def test_while_it_runs_this_process_kernels_take_the_other_half():
+    before = budget.current().kernel_threads
+    with Beside(math.factorial, 3) as b:
+        assert budget.current().kernel_threads == max(1, budget.available_cores() // 2)
+        b.result()
+    assert budget.current().kernel_threads == before

@@ -239,10 +239,10 @@ def test_the_real_drive_frontier_is_finite_and_says_why(study):
 def test_the_parts_run_beside_the_rest_give_what_they_give_in_one_process(study):
     """``reproduce`` runs input shaping and the real drive in a second process; here, in this."""
     from agrosim.studies import drives as real
-    from agrosim.studies.reproduction import _beside
+    from agrosim.studies.reproduction import beside_parts
 
     _, summary = study
-    shaping, _, real_part = _beside(None, real.preset())
+    shaping, _, real_part = beside_parts(None, real.preset())
 
     def same(d: object) -> object:
         text = json.dumps(d, default=float)

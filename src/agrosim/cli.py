@@ -557,14 +557,21 @@ def _progress(total: int, quiet: bool, **kw: Any) -> Iterator[Any]:
 def cmd_reproduce(a: argparse.Namespace) -> int:
     """Run the paper's study end to end and write the report."""
     drive = _drive(a)
-    with _output(a) as out:
+    with _output(a) as out, contextlib.ExitStack() as stack:
         assert out is not None
         from agrosim.model import load_parameters
+        from agrosim.scenario.budget import available_cores
+        from agrosim.studies.beside import reproduction_parts
+
+        load_parameters(a.model)  # a broken model fails now, in one line, before any stage
+        beside = None
+        if choices.REPRODUCTION_PROCESSES > 1 and available_cores() > 1:
+            # started before the study's imports, so that the two processes import side by side
+            beside = stack.enter_context(reproduction_parts(a.model, drive))
         from agrosim.outputs.document import Report
         from agrosim.outputs.reproduction_report import headline_table, write_reproduction
         from agrosim.studies.reproduction import STAGES, run_reproduction
 
-        load_parameters(a.model)  # a broken model fails now, in one line, before any stage
         with _progress(len(STAGES) + 1, a.quiet, desc="reproduce", unit="stage") as bar:
 
             def stage(name: str) -> None:
@@ -573,7 +580,7 @@ def cmd_reproduce(a: argparse.Namespace) -> int:
                 bar.set_postfix_str(name)
 
             compensation = a.compensation or choices.DEFAULT_COMPENSATION
-            study = run_reproduction(a.model, compensation, stage, drive)
+            study = run_reproduction(a.model, compensation, stage, drive, beside=beside)
             bar.update()
             bar.set_postfix_str("writing the report")
             summary = write_reproduction(out.path, study)

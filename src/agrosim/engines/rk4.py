@@ -47,6 +47,7 @@ from agrosim.physics.kinematics import forward
 from agrosim.physics.two_inertia import STATE_SIZE, TwoInertiaDrive, motor_torque
 from agrosim.plan import Outline, Plan, as_outline, as_plan
 from agrosim.scenario.budget import FLOAT_BYTES, check_memory, check_threads, format_count
+from agrosim.scenario.budget import current as current_limits
 
 Array = NDArray[np.float64]
 SAMPLE_OUT_BYTES = 800
@@ -281,7 +282,7 @@ class Rk4Engine(EngineBase):
         norm = np.zeros(B)
         diverged = np.empty(B)
         ns = t_samples.size
-        nthread = self.nthread
+        nthread = self.nthread if self.nthread is not None else current_limits().kernel_threads
         sample_period = self.sample_period_s
 
         def threads() -> None:

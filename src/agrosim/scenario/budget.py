@@ -37,6 +37,9 @@ class Limits:
     """Largest estimated allocation of one run [bytes]."""
     adaptive_steps: int
     """Largest predicted step count of one adaptive integration."""
+    kernel_threads: int | None = None
+    """Threads of the compiled kernels where an engine sets none (``None``: numba's default,
+    every core); a study with a second process beside it gives each process half."""
 
 
 _override: dict[str, int] = {}
@@ -108,7 +111,7 @@ def current() -> Limits:
         steps = _from_env(
             choices.MAX_ADAPTIVE_STEPS_ENV, text, parse_steps, choices.MAX_ADAPTIVE_STEPS
         )
-    return Limits(memory, steps)
+    return Limits(memory, steps, _override.get("kernel_threads"))
 
 
 def _from_env(name: str, text: str, parse: Callable[[str], int], default: int) -> int:
@@ -121,13 +124,19 @@ def _from_env(name: str, text: str, parse: Callable[[str], int], default: int) -
 
 
 @contextlib.contextmanager
-def limits(memory_bytes: int | None = None, adaptive_steps: int | None = None) -> Iterator[Limits]:
+def limits(
+    memory_bytes: int | None = None,
+    adaptive_steps: int | None = None,
+    kernel_threads: int | None = None,
+) -> Iterator[Limits]:
     """Use these limits inside the block (``None`` keeps the one in force)."""
     saved = dict(_override)
     if memory_bytes is not None:
         _override["memory_bytes"] = int(memory_bytes)
     if adaptive_steps is not None:
         _override["adaptive_steps"] = int(adaptive_steps)
+    if kernel_threads is not None:
+        _override["kernel_threads"] = int(kernel_threads)
     try:
         yield current()
     finally:

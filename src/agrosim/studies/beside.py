@@ -12,8 +12,9 @@ go to it on its standard input, the result comes back on a pipe of its own; its 
 output and error are this process's, so that its warnings reach the user as they are.
 
 Each process gets half the memory limit in force (:mod:`agrosim.scenario.budget`), so that the
-two together stay within it; the step limit applies to each as it is. The second one runs the
-compiled kernels on half the cores (:data:`THREADS_ENV`). An error in the second
+two together stay within it; the step limit applies to each as it is. While both run, each
+runs the compiled kernels on half the cores (:data:`THREADS_ENV` there, the kernel-thread limit
+here), so that they do not fight over them. An error in the second
 process is raised again here, with its own message; a signal that stops this process stops the
 second one too: it is terminated on the way out, ignores the terminal's Ctrl-C itself so that
 only this process reports it, and on Linux ends with this process even if this one is killed.
@@ -21,6 +22,8 @@ only this process reports it, and on Linux ends with this process even if this o
 
 from __future__ import annotations
 
+import contextlib
+import importlib
 import os
 import pickle
 import signal
@@ -45,13 +48,16 @@ THREADS_ENV = "NUMBA_NUM_THREADS"
 class Beside:
     """``fn(*args)`` started in a second process; :meth:`result` waits for it.
 
-    ``fn`` must be importable by name (a module-level function). Use as a context manager:
-    leaving the block (normally, on an error or on a signal) ends the process.
+    ``fn`` is a module-level function, or its name ``"package.module:function"`` (imported in
+    the second process only, so that it can start before this one has imported what ``fn``
+    needs). Use as a context manager: leaving the block (normally, on an error or on a
+    signal) ends the process.
     """
 
-    def __init__(self, fn: Callable[..., Any], *args: Any) -> None:
+    def __init__(self, fn: Callable[..., Any] | str, *args: Any) -> None:
         limits = budget.current()
-        half = budget.Limits(max(1, limits.memory_bytes // 2), limits.adaptive_steps)
+        threads = max(1, budget.available_cores() // 2)
+        half = budget.Limits(max(1, limits.memory_bytes // 2), limits.adaptive_steps, threads)
         payload = pickle.dumps(sys.path) + pickle.dumps((fn, args, half))
         read, write = os.pipe()
         env = dict(os.environ)
@@ -59,7 +65,7 @@ class Beside:
         env["PYTHONPATH"] = os.pathsep.join(
             p for p in (package_root, env.get("PYTHONPATH", "")) if p
         )
-        env[THREADS_ENV] = str(max(1, budget.available_cores() // 2))
+        env[THREADS_ENV] = str(threads)
         try:
             self._process = subprocess.Popen(
                 [sys.executable, "-m", "agrosim.studies.beside", str(write), str(os.getpid())],
@@ -71,6 +77,11 @@ class Beside:
             os.close(write)
         self._result = os.fdopen(read, "rb")
         self._done = False
+        # while it runs, this process's kernels take the other half of the cores
+        self._threads: contextlib.AbstractContextManager[budget.Limits] | None = budget.limits(
+            kernel_threads=threads
+        )
+        self._threads.__enter__()
         assert self._process.stdin is not None
         try:
             self._process.stdin.write(payload)
@@ -98,6 +109,9 @@ class Beside:
         p = self._process
         if p.poll() is None and not self._done:
             p.terminate()
+        if self._threads is not None:
+            self._threads.__exit__(None, None, None)
+            self._threads = None
         try:
             p.wait(STOP_TIMEOUT_S)
         except subprocess.TimeoutExpired:
@@ -141,7 +155,10 @@ def _serve(fd: int, parent: int) -> None:
     try:
         sys.path[:] = pickle.load(sys.stdin.buffer)  # before the call's modules are imported
         fn, args, limits = pickle.load(sys.stdin.buffer)
-        with budget.limits(limits.memory_bytes, limits.adaptive_steps):
+        if isinstance(fn, str):
+            module, _, name = fn.partition(":")
+            fn = getattr(importlib.import_module(module), name)
+        with budget.limits(limits.memory_bytes, limits.adaptive_steps, limits.kernel_threads):
             value: tuple[str, Any] = ("ok", fn(*args))
     except Exception as exc:  # sent back whole, raised again in the parent
         value = ("error", exc)
@@ -155,6 +172,16 @@ def _serve(fd: int, parent: int) -> None:
         out.close()
     except BrokenPipeError:  # the parent is gone
         pass
+
+
+REPRODUCTION_PARTS = "agrosim.studies.reproduction:beside_parts"
+"""The reproduction's parts that run beside the rest (input shaping, the real drive), by name:
+the command line starts them before it imports the study (:func:`reproduction_parts`)."""
+
+
+def reproduction_parts(model: str | Path | None, drive: object | None) -> Beside:
+    """Start the reproduction's second process (``drive``: a two-inertia drive or ``None``)."""
+    return Beside(REPRODUCTION_PARTS, model, drive)
 
 
 if __name__ == "__main__":

@@ -339,13 +339,16 @@ def real_drive_study(
     )
 
 
-def _beside(
-    model: str | Path | None, drive: TwoInertiaDrive
+def beside_parts(
+    model: str | Path | None, drive: TwoInertiaDrive | None
 ) -> tuple[ShapingStudy, float, RealDrive]:
-    """The parts that need nothing from the rest: input shaping (and its time [s]), real drive."""
+    """The parts that need nothing from the rest: input shaping (and its time [s]), real drive.
+
+    ``drive``: the study's (``None``: the paper's, whose real-drive part uses the preset).
+    """
     t0 = time.perf_counter()
     shaping = shaping_study(model)
-    return shaping, time.perf_counter() - t0, real_drive_study(drive, model)
+    return shaping, time.perf_counter() - t0, real_drive_study(drive or real.preset(), model)
 
 
 def run_reproduction(
@@ -354,6 +357,7 @@ def run_reproduction(
     stage: Callable[[str], None] | None = None,
     drive: TwoInertiaDrive | None = None,
     processes: int = choices.REPRODUCTION_PROCESSES,
+    beside: Beside | None = None,
 ) -> Reproduction:
     """Run the whole study on the arm of ``model``; ``stage(name)`` is told as each stage starts.
 
@@ -365,18 +369,18 @@ def run_reproduction(
 
     With ``processes`` = 2 (and two cores to run on) the input-shaping and real-drive parts run
     in a second process beside the rest (:mod:`agrosim.studies.beside`); 1 runs every stage
-    here, one after another. The results are the same.
+    here, one after another. The results are the same. ``beside``: that process, already
+    started by the caller (:func:`agrosim.studies.beside.reproduction_parts` with the same
+    ``model`` and ``drive``; the caller ends it).
     """
     t_start = time.perf_counter()
     tell = stage or (lambda _name: None)
     real_drive = drive or real.preset()
     parts: dict[str, float] = {}
     with contextlib.ExitStack() as stack:
-        other = (
-            stack.enter_context(Beside(_beside, model, real_drive))
-            if processes > 1 and available_cores() > 1
-            else None
-        )
+        other = beside
+        if other is None and processes > 1 and available_cores() > 1:
+            other = stack.enter_context(Beside(beside_parts, model, drive))
 
         def timed(name: str) -> None:
             tell(name)
