@@ -319,8 +319,18 @@ class Reference:
         return joint_jet(arm, Jet.from_derivatives(p), self.branch)
 
     def p_cmd(self, t: ArrayLike) -> NDArray[np.float64]:
-        """The commanded point P at times ``t`` [s], ``t.shape + (3,)`` [m]."""
-        return self.path.evaluate(t)[0]
+        """The commanded point P at times ``t`` [s], ``t.shape + (3,)`` [m] (memoised, read-only).
+
+        Every case of a study on this reference samples it at the same times.
+        """
+        t = np.asarray(t, dtype=float)
+        key = (self, "p_cmd", t.shape, t.tobytes())
+        hit = _IK_MEMO.get(key)
+        if hit is not None:
+            return hit[0]
+        p = self.path.evaluate(t)[0]
+        _IK_MEMO.put(key, (p,))
+        return p
 
 
 IK_MEMO_BYTES = 64 * 1024**2
@@ -328,7 +338,8 @@ IK_MEMO_BYTES = 64 * 1024**2
 
 
 class _Memo:
-    """Results of :meth:`Reference.at` by (reference, geometry, times), newest last.
+    """Results of :meth:`Reference.at` by (reference, geometry, times), newest last (and of
+    :meth:`Reference.p_cmd` by (reference, times)).
 
     Every compensation, drive value and controller-model error of a study evaluates the same
     reference at the same times (a step table's nodes and midpoints): the IK is done once. The
