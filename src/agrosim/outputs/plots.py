@@ -50,6 +50,11 @@ def envelope(t: np.ndarray, y: np.ndarray, bins: int = ENVELOPE_BINS) -> tuple[n
     return ts, ys
 
 
+FIXED_MARGINS = {"left": 0.11, "right": 0.98, "bottom": 0.12, "top": 0.96}
+"""Margins of the one-panel figures of ``reproduce`` [figure fractions]: fixed, since a
+constrained layout draws a figure two or three times over."""
+
+
 def plot_errors(results: SimulationResult | Sequence[SimulationResult], path: Path) -> None:
     """Plot Δp_x, Δp_y, Δp_z [mm] against time [s], one panel per axis, runs overlaid.
 
@@ -84,7 +89,8 @@ def plot_errors(results: SimulationResult | Sequence[SimulationResult], path: Pa
 
 def plot_frontier(f: Frontier, path: Any) -> None:
     """Max ‖Δp‖ against v_max per compensation, log–log, with the tolerances."""
-    fig = Figure(figsize=(7.5, 4.8), layout="constrained")
+    fig = Figure(figsize=(7.5, 4.8))
+    fig.subplots_adjust(**FIXED_MARGINS)
     ax = fig.subplots()
     for r, e in f.error_m.items():
         ax.loglog(f.vmax_mps, 1e3 * np.maximum(e, 1e-9), "o-", ms=3, label=r)
@@ -112,7 +118,8 @@ def plot_valley(valley: Valley, path: Any) -> None:
     """The fit's misfit over k and c/k (interpolated), its misfit levels, grid and fit."""
     from agrosim.choices import FIT_MISFIT_LEVELS
 
-    fig = Figure(figsize=(7.5, 4.8), layout="constrained")
+    fig = Figure(figsize=(7.5, 4.8))
+    fig.subplots_adjust(**FIXED_MARGINS)
     ax = fig.subplots()
     every = 2  # every other point of the fine grid is enough for the eye
     k = 1e-3 * valley.fine_stiffness_nm_per_rad[::every]
@@ -204,7 +211,8 @@ def plot_limit(rows: list[dict[str, Any]], path: Path) -> None:
 
     A dotted line of slope −1 through each reading's stiffest point shows the 1/K_p law.
     """
-    fig = Figure(figsize=(7.0, 4.6), layout="constrained")
+    fig = Figure(figsize=(7.0, 4.6))
+    fig.subplots_adjust(**FIXED_MARGINS)
     ax = fig.subplots()
     for reading in dict.fromkeys(r["reading"] for r in rows):
         sel = [r for r in rows if r["reading"] == reading]
@@ -261,7 +269,8 @@ def plot_shaping_robustness(study: ShapingStudy, path: Path) -> None:
     """
     from agrosim.studies.shaping import FEEDFORWARD
 
-    fig = Figure(figsize=(11.5, 4.6), layout="constrained")
+    fig = Figure(figsize=(11.5, 4.6))
+    fig.subplots_adjust(left=0.065, right=0.99, bottom=0.12, top=0.88, wspace=0.2)
     axes = fig.subplots(1, 2)
     d = 100 * np.asarray(study.errors)
     for i, (name, runs) in enumerate(study.robustness.items()):
