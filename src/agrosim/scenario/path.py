@@ -338,13 +338,13 @@ IK_MEMO_BYTES = 64 * 1024**2
 
 
 class _Memo:
-    """Results of :meth:`Reference.at` by (reference, geometry, times), newest last (and of
-    :meth:`Reference.p_cmd` by (reference, times)).
+    """Results of :meth:`Reference.at` and :meth:`Reference.p_cmd` by their keys, newest last.
 
-    Every compensation, drive value and controller-model error of a study evaluates the same
-    reference at the same times (a step table's nodes and midpoints): the IK is done once. The
-    key holds the times' bytes, so a hit is an exact match, and the arrays handed out are
-    read-only. At most :data:`IK_MEMO_BYTES` are kept; the oldest entries go first.
+    The keys: (reference, geometry, times) and (reference, "p_cmd", times). Every compensation,
+    drive value and controller-model error of a study evaluates the same reference at the same
+    times (a step table's nodes and midpoints): the IK is done once. The key holds the times'
+    bytes, so a hit is an exact match, and the arrays handed out are read-only. At most
+    :data:`IK_MEMO_BYTES` are kept; the oldest entries go first.
     """
 
     def __init__(self, limit_bytes: int) -> None:
