@@ -80,9 +80,12 @@ def test_it_ends_when_its_parent_is_killed(tmp_path):
         pytest.fail(f"process {child} outlived its killed parent")
 
 
-def test_while_it_runs_this_process_kernels_take_the_other_half():
-    before = budget.current().kernel_threads
-    with Beside(math.factorial, 3) as b:
-        assert budget.current().kernel_threads == max(1, budget.available_cores() // 2)
-        b.result()
-    assert budget.current().kernel_threads == before
+def test_while_it_runs_this_process_takes_the_other_half():
+    with budget.limits(memory_bytes=1000):
+        before = budget.current()
+        with Beside(math.factorial, 3) as b:
+            now = budget.current()
+            assert now.kernel_threads == max(1, budget.available_cores() // 2)
+            assert now.memory_bytes == 500
+            b.result()
+        assert budget.current() == before

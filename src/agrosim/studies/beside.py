@@ -77,9 +77,9 @@ class Beside:
             os.close(write)
         self._result = os.fdopen(read, "rb")
         self._done = False
-        # while it runs, this process's kernels take the other half of the cores
+        # while it runs, this process takes the other half of the memory limit and the cores
         self._threads: contextlib.AbstractContextManager[budget.Limits] | None = budget.limits(
-            kernel_threads=threads
+            memory_bytes=half.memory_bytes, kernel_threads=threads
         )
         self._threads.__enter__()
         assert self._process.stdin is not None
