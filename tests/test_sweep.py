@@ -133,3 +133,28 @@ def test_grid_file_names_a_drive(tmp_path):
     g = load_grid(f)
     assert isinstance(g.drive, TwoInertiaDrive)
     assert all(s.drive == g.drive and s.profile == "scurve" for s in g.cases())
+
+
+def test_a_command_does_not_depend_on_what_the_process_has_loaded():
+    """Dask workers, the second process of ``reproduce`` and this one agree to the bit only if
+    no number depends on which modules happen to be loaded (numba's sin differs from numpy's in
+    the last bit): the same plan's command, with and without the compiled kernels imported."""
+    import subprocess
+    import sys
+
+    from clirun import env
+
+    code = (
+        "import hashlib, sys\n"
+        "if sys.argv[1] == 'numba':\n    import agrosim.engines.rk4\n"
+        "from agrosim import build_plan, variant\n"
+        "c = build_plan(variant('I', compensation='feedforward')).command\n"
+        "print(hashlib.sha256(c.held(5e-4, 9000, 'midpoint').tobytes()).hexdigest())\n"
+    )
+
+    def digest(mode: str) -> str:
+        args = [sys.executable, "-c", code, mode]
+        return subprocess.run(args, capture_output=True, text=True, env=env(), check=True).stdout
+
+    out = {mode: digest(mode) for mode in ("numpy", "numba")}
+    assert out["numpy"] == out["numba"] != ""

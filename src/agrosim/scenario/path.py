@@ -8,7 +8,6 @@ feedforward, their exact time derivatives up to the fourth (:meth:`Reference.jet
 
 from __future__ import annotations
 
-import sys
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass
@@ -224,10 +223,6 @@ class LinePath:
         return p0 + s[..., None] * u, sd[..., None] * u, sdd[..., None] * u
 
 
-_Motion = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
-"""(p [m], q [rad], q̇ [rad/s], q̈ [rad/s²]), each ``t.shape + (3,)``."""
-
-
 @dataclass(frozen=True)
 class Reference:
     """The commanded motion: P along a path, the joints following it by IK on one branch."""
@@ -269,33 +264,11 @@ class Reference:
         hit = _IK_MEMO.get(key)
         if hit is not None:
             return hit[0], hit[1], hit[2], hit[3]
-        out = self._compiled_at(arm, t) if "numba" in sys.modules else None
-        if out is None:  # numpy's, which also names a point it must refuse
-            p, v, a = self.path.evaluate(t)
-            q, qd, qdd = joint_motion(arm, p, v, a, self.branch)
-            out = (p, q, qd, qdd)
+        p, v, a = self.path.evaluate(t)
+        q, qd, qdd = joint_motion(arm, p, v, a, self.branch)
+        out = (p, q, qd, qdd)
         _IK_MEMO.put(key, out)
         return out
-
-    def _compiled_at(self, arm: ArmParameters, t: NDArray[np.float64]) -> _Motion | None:
-        """:meth:`at` by the compiled line IK (:mod:`agrosim.physics.kinematics_kernel`).
-
-        Used only where numba is already loaded (importing it costs more than the IK of most
-        runs saves); ``None`` where a point must be refused (the numpy path then names it).
-        """
-        from agrosim.physics.kinematics_kernel import compiled_line_motion
-
-        s, sd, sdd = self.path.profile.evaluate(t)
-        sign = 1.0 if self.branch == "up" else -1.0
-        got = compiled_line_motion(
-            np.asarray(self.path.start_m, dtype=float), self.path.direction,
-            np.asarray(s, dtype=float), np.asarray(sd, dtype=float),
-            np.asarray(sdd, dtype=float), arm.l2, arm.l3, arm.lambda1, sign,
-        )  # fmt: skip
-        if got is None:
-            return None
-        p, q, qd, qdd = (a.reshape((*t.shape, 3)) for a in got)
-        return p, q, qd, qdd
 
     @property
     def continuous_derivatives(self) -> int:
