@@ -239,10 +239,11 @@ def test_the_real_drive_frontier_is_finite_and_says_why(study):
 def test_the_parts_run_beside_the_rest_give_what_they_give_in_one_process(study):
     """``reproduce`` runs input shaping and the real drive in a second process; here, in this."""
     from agrosim.studies import drives as real
-    from agrosim.studies.reproduction import beside_parts
+    from agrosim.studies.reproduction import beside_parts, real_drive_study
 
     _, summary = study
-    shaping, _, real_part = beside_parts(None, real.preset())
+    shaping, _, _ = beside_parts(None, None)
+    real_part = real_drive_study(real.preset(), None)
 
     def same(d: object) -> object:
         text = json.dumps(d, default=float)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import contextlib
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -305,15 +305,21 @@ def real_drive_study(
     """The real-drive part of the study, on the batched engine throughout.
 
     ``paper_robust`` is the paper drive's robustness table of the same run (``None``: computed
-    here, the same table), whose numerics this checks too.
+    here, the same table), whose numerics this checks too (:func:`paper_drive_numerics`).
     """
-    t0 = time.perf_counter()
+    part = _real_drive_part(drive, model)
+    since = time.perf_counter()
     if paper_robust is None:
         paper_robust = robustness(model=model)
+    return with_paper_numerics(part, paper_drive_numerics(model, paper_robust), since)
+
+
+def _real_drive_part(drive: TwoInertiaDrive, model: str | Path | None) -> RealDrive:
+    """:func:`real_drive_study` without the paper drive's numerics (only the real drive's)."""
+    t0 = time.perf_counter()
     profile = REAL_DRIVE_PROFILE
     robust = robustness(model=model, drive=drive, profile=profile)
     halved = robustness(model=model, drive=drive, profile=profile, timestep_s=RK4_TIMESTEP_S / 2)
-    paper_halved = robustness(model=model, timestep_s=RK4_TIMESTEP_S / 2)
     paper_same = robustness("relative", model=model, profile=profile, perturbations=("nominal",))
     return RealDrive(
         drive,
@@ -331,12 +337,22 @@ def real_drive_study(
         ),
         real.limit_study(model=model, base=drive),
         real.feedforward_under_saturation(drive, model=model),
-        {
-            "real_drive": real.numerics(robust, halved),
-            "paper_drive": real.numerics(paper_robust, paper_halved),
-        },
+        {"real_drive": real.numerics(robust, halved)},
         time.perf_counter() - t0,
     )
+
+
+def paper_drive_numerics(
+    model: str | Path | None, paper_robust: list[dict[str, Any]]
+) -> dict[str, float]:
+    """The batched engine's error on the paper drive's remedies table, by halving its step."""
+    return real.numerics(paper_robust, robustness(model=model, timestep_s=RK4_TIMESTEP_S / 2))
+
+
+def with_paper_numerics(part: RealDrive, paper: dict[str, float], since: float) -> RealDrive:
+    """``part`` with the paper drive's numerics added; its time grows by what they took."""
+    numerics = {**part.numerics, "paper_drive": paper}
+    return replace(part, numerics=numerics, elapsed_s=part.elapsed_s + time.perf_counter() - since)
 
 
 def beside_parts(
@@ -344,11 +360,13 @@ def beside_parts(
 ) -> tuple[ShapingStudy, float, RealDrive]:
     """The parts that need nothing from the rest: input shaping (and its time [s]), real drive.
 
-    ``drive``: the study's (``None``: the paper's, whose real-drive part uses the preset).
+    ``drive``: the study's (``None``: the paper's, whose real-drive part uses the preset). The
+    real drive's part comes without the paper drive's numerics, which need the robustness
+    table the rest computes (:func:`with_paper_numerics` adds them).
     """
     t0 = time.perf_counter()
     shaping = shaping_study(model)
-    return shaping, time.perf_counter() - t0, real_drive_study(drive or real.preset(), model)
+    return shaping, time.perf_counter() - t0, _real_drive_part(drive or real.preset(), model)
 
 
 def run_reproduction(
@@ -422,8 +440,12 @@ def run_reproduction(
         )
         timed(STAGES[6])
         if other is not None:
-            shaping, shaping_s, real_part = other.result()
+            t_paper = time.perf_counter()
+            paper = paper_drive_numerics(model, robust)  # while the second process works
+            paper_s = time.perf_counter() - t_paper
+            shaping, shaping_s, part = other.result()
             tell(STAGES[7])
+            real_part = with_paper_numerics(part, paper, time.perf_counter() - paper_s)
         else:
             shaping = shaping_study(model)
             shaping_s = time.perf_counter() - parts[STAGES[6]]
