@@ -8,8 +8,10 @@ feedforward, their exact time derivatives up to the fourth (:meth:`Reference.jet
 
 from __future__ import annotations
 
+import contextlib
 import threading
 from collections import OrderedDict
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -256,18 +258,21 @@ class Reference:
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Commanded P and joint reference at times ``t`` [s] (IK of the path, eqs 7–9).
 
+        Memoised inside :func:`memoised_ik` (the arrays are then read-only).
+
         Returns:
             (p [m], q [rad], q̇ [rad/s], q̈ [rad/s²]), each ``t.shape + (3,)``.
         """
         t = np.asarray(t, dtype=float)
-        key = (self, arm.geometry(), t.shape, t.tobytes())
-        hit = _IK_MEMO.get(key)
+        key = (self, arm.geometry(), t.shape, t.tobytes()) if _IK_MEMO.depth else None
+        hit = _IK_MEMO.get(key) if key else None
         if hit is not None:
             return hit[0], hit[1], hit[2], hit[3]
         p, v, a = self.path.evaluate(t)
         q, qd, qdd = joint_motion(arm, p, v, a, self.branch)
         out = (p, q, qd, qdd)
-        _IK_MEMO.put(key, out)
+        if key:
+            _IK_MEMO.put(key, out)
         return out
 
     @property
@@ -292,17 +297,19 @@ class Reference:
         return joint_jet(arm, Jet.from_derivatives(p), self.branch)
 
     def p_cmd(self, t: ArrayLike) -> NDArray[np.float64]:
-        """The commanded point P at times ``t`` [s], ``t.shape + (3,)`` [m] (memoised, read-only).
+        """The commanded point P at times ``t`` [s], ``t.shape + (3,)`` [m].
 
-        Every case of a study on this reference samples it at the same times.
+        Memoised inside :func:`memoised_ik` (then read-only): every case of a study on this
+        reference samples it at the same times.
         """
         t = np.asarray(t, dtype=float)
-        key = (self, "p_cmd", t.shape, t.tobytes())
-        hit = _IK_MEMO.get(key)
+        key = (self, "p_cmd", t.shape, t.tobytes()) if _IK_MEMO.depth else None
+        hit = _IK_MEMO.get(key) if key else None
         if hit is not None:
             return hit[0]
         p = self.path.evaluate(t)[0]
-        _IK_MEMO.put(key, (p,))
+        if key:
+            _IK_MEMO.put(key, (p,))
         return p
 
 
@@ -317,7 +324,9 @@ class _Memo:
     drive value and controller-model error of a study evaluates the same reference at the same
     times (a step table's nodes and midpoints): the IK is done once. The key holds the times'
     bytes, so a hit is an exact match, and the arrays handed out are read-only. At most
-    :data:`IK_MEMO_BYTES` are kept; the oldest entries go first.
+    :data:`IK_MEMO_BYTES` are kept; the oldest entries go first. It is in use only inside
+    :func:`memoised_ik` (``depth`` > 0), and emptied when the outermost such block ends: a
+    single run keeps nothing.
     """
 
     def __init__(self, limit_bytes: int) -> None:
@@ -328,6 +337,7 @@ class _Memo:
         self._sizes: dict[tuple[object, ...], int] = {}
         self._kept = 0
         self._lock = threading.Lock()
+        self.depth = 0
 
     def get(self, key: tuple[object, ...]) -> tuple[NDArray[np.float64], ...] | None:
         with self._lock:
@@ -364,6 +374,25 @@ class _Memo:
 
 
 _IK_MEMO = _Memo(IK_MEMO_BYTES)
+
+
+@contextlib.contextmanager
+def memoised_ik() -> Iterator[None]:
+    """Memoise :meth:`Reference.at` and :meth:`Reference.p_cmd` inside the block.
+
+    For a study's many cases on few references; the memo is emptied when the outermost block
+    ends.
+    """
+    with _IK_MEMO._lock:
+        _IK_MEMO.depth += 1
+    try:
+        yield
+    finally:
+        with _IK_MEMO._lock:
+            _IK_MEMO.depth -= 1
+            last = _IK_MEMO.depth == 0
+        if last:
+            _IK_MEMO.clear()
 
 
 def clear_ik_memo() -> None:

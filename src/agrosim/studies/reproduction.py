@@ -36,6 +36,7 @@ from agrosim.physics.two_inertia import TwoInertiaDrive
 from agrosim.plan import build_plan
 from agrosim.scenario import TABLE1_VARIANTS, variant
 from agrosim.scenario.budget import available_cores
+from agrosim.scenario.path import memoised_ik
 from agrosim.studies import drives as real
 from agrosim.studies.audit import audit_report
 from agrosim.studies.beside import Beside
@@ -396,6 +397,7 @@ def run_reproduction(
     real_drive = drive or real.preset()
     parts: dict[str, float] = {}
     with contextlib.ExitStack() as stack:
+        stack.enter_context(memoised_ik())  # its stages share the references' IK
         other = beside
         if other is None and processes > 1 and available_cores() > 1:
             other = stack.enter_context(Beside(beside_parts, model, drive))
