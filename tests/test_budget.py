@@ -234,3 +234,15 @@ def test_the_viewer_is_refused_before_allocating():
         capture_output=True, text=True, env=env(), timeout=120, check=False,
     )  # fmt: skip
     assert_one_line_error(r, "the viewer's controls (")
+
+
+def test_reproduce_refused_in_either_process_names_a_limit_that_would_do(tmp_path):
+    """Each of reproduce's two processes has half the limit: the advice is for the whole one."""
+    from agrosim.scenario.budget import parse_size
+
+    r = run("reproduce", "--quiet", "--max-memory", "300M", "--out", str(tmp_path / "o"))
+    assert_one_line_error(r, "above 50% of the limit of 286 MiB (the study runs in two processes")
+    suggested = r.stderr.rsplit("--max-memory ", 1)[1].split(")")[0]
+    assert parse_size(suggested) > 2 * 0.5 * 300e6, r.stderr
+    ok = run("reproduce", "--quiet", "--max-memory", suggested, "--out", str(tmp_path / "o"))
+    assert ok.returncode == 0, ok.stderr

@@ -118,3 +118,32 @@ def test_joint_motion_solves_the_jacobian_equations(arm, branch):
     np.testing.assert_allclose(np.einsum("nij,nj->ni", J, qd), v, atol=1e-9)
     lhs = np.einsum("nij,nj->ni", J, qdd) + np.einsum("nij,nj->ni", jacobian_dot(arm, q, qd), qd)
     np.testing.assert_allclose(lhs, a, atol=1e-8)
+
+
+def test_the_ik_memo_hands_out_arrays_of_their_own_and_only_where_asked():
+    import threading
+
+    from agrosim import build_plan
+    from agrosim.scenario.path import memoised_ik
+
+    ref = variant("III").motion
+    t = np.linspace(0, ref.duration_s, 101)
+    with memoised_ik():
+        arm = build_plan(variant("III")).nominal
+        first = ref.at(arm, t)
+        first[1][:] = 0.0  # a caller's own array
+        again = ref.at(arm, t)
+        assert all(a.flags.writeable for a in again) and ref.p_cmd(t).flags.writeable
+        assert np.abs(again[1]).max() > 0.1
+        seen = {}
+        thread = threading.Thread(target=lambda: seen.update(depth=memo_depth()))
+        thread.start()
+        thread.join()
+        assert seen["depth"] == 0 and memo_depth() == 1  # another thread is not inside
+    assert memo_depth() == 0
+
+
+def memo_depth() -> int:
+    from agrosim.scenario.path import _IK_MEMO
+
+    return _IK_MEMO.depth

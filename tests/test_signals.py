@@ -238,17 +238,20 @@ def test_ctrl_c_to_the_whole_group_is_one_line_too(tmp_path):
     assert not out.exists()
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
-def test_reproduce_stops_its_second_process(tmp_path, sig):
+@pytest.mark.parametrize(
+    ("sig", "after"), [(signal.SIGTERM, 1.0), (signal.SIGINT, 1.0), (signal.SIGINT, 0.02)]
+)
+def test_reproduce_stops_its_second_process(tmp_path, sig, after):
+    # 0.02 s: while the second process is still starting its interpreter
     out = tmp_path / "o"
     p = subprocess.Popen(
         [sys.executable, "-m", "agrosim", "reproduce", "--quiet", "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env(),
         start_new_session=True,
     )  # fmt: skip
-    wait_for(p, lambda: bool(children(p.pid)))
-    second = children(p.pid)
-    time.sleep(1.0)  # both processes at work
+    wait_for(p, lambda: bool(beside(p.pid)))
+    second = beside(p.pid)
+    time.sleep(after)
     if sig == signal.SIGINT:  # Ctrl-C in a terminal: the whole group gets it
         os.killpg(p.pid, sig)
         _, err = p.communicate(timeout=60)
@@ -259,3 +262,16 @@ def test_reproduce_stops_its_second_process(tmp_path, sig):
     time.sleep(0.5)
     assert not any(alive(c) for c in second), second
     assert not out.exists()
+
+
+def beside(pid: int) -> list[int]:
+    """The second process of a reproduce (not MuJoCo's import-time GLFW probe, say)."""
+    out = []
+    for c in children(pid):
+        try:
+            cmd = Path(f"/proc/{c}/cmdline").read_bytes()
+        except OSError:
+            continue
+        if b"agrosim.studies.beside" in cmd:
+            out.append(c)
+    return out

@@ -44,3 +44,7 @@ class LimitError(AgrosimError):
         super().__init__(message)
         self.setting = setting
         self.value = value
+
+    def __reduce__(self) -> tuple[type[LimitError], tuple[str, str, float | None]]:
+        # pickled whole (a second process raises it again here): message, setting and value
+        return (type(self), (str(self), self.setting, self.value))

@@ -40,9 +40,12 @@ class Limits:
     kernel_threads: int | None = None
     """Threads of the compiled kernels where an engine sets none (``None``: numba's default,
     every core); a study with a second process beside it gives each process half."""
+    memory_share: float = 1.0
+    """The share of :attr:`memory_bytes` this process may use: ½ for each of a study's two
+    processes (:mod:`agrosim.studies.beside`), so that together they stay within the limit."""
 
 
-_override: dict[str, int] = {}
+_override: dict[str, float] = {}
 
 
 def parse_size(text: str) -> int:
@@ -111,7 +114,9 @@ def current() -> Limits:
         steps = _from_env(
             choices.MAX_ADAPTIVE_STEPS_ENV, text, parse_steps, choices.MAX_ADAPTIVE_STEPS
         )
-    return Limits(memory, steps, _override.get("kernel_threads"))
+    threads = _override.get("kernel_threads")
+    share = float(_override.get("memory_share", 1.0))
+    return Limits(int(memory), int(steps), None if threads is None else int(threads), share)
 
 
 def _from_env(name: str, text: str, parse: Callable[[str], int], default: int) -> int:
@@ -128,6 +133,7 @@ def limits(
     memory_bytes: int | None = None,
     adaptive_steps: int | None = None,
     kernel_threads: int | None = None,
+    memory_share: float | None = None,
 ) -> Iterator[Limits]:
     """Use these limits inside the block (``None`` keeps the one in force)."""
     saved = dict(_override)
@@ -137,6 +143,8 @@ def limits(
         _override["adaptive_steps"] = int(adaptive_steps)
     if kernel_threads is not None:
         _override["kernel_threads"] = int(kernel_threads)
+    if memory_share is not None:
+        _override["memory_share"] = float(memory_share)
     try:
         yield current()
     finally:
@@ -159,13 +167,16 @@ def check_memory(need_bytes: float, what: str) -> None:
     Raises:
         LimitError: above the limit (``setting`` = ``"memory"``).
     """
-    limit = current().memory_bytes
-    if need_bytes > limit:
+    limits = current()
+    limit, share = limits.memory_bytes, limits.memory_share
+    if need_bytes > share * limit:
+        part = "" if share == 1 else f"{share:.0%} of "
+        why = "" if share == 1 else " (the study runs in two processes, each with its share)"
         raise LimitError(
-            f"{what} would need about {format_bytes(need_bytes)} of memory, above the limit of "
-            f"{format_bytes(limit)}",
+            f"{what} would need about {format_bytes(need_bytes)} of memory, above {part}the "
+            f"limit of {format_bytes(limit)}{why}",
             "memory",
-            need_bytes,
+            need_bytes / share,  # the limit that would do
         )
 
 

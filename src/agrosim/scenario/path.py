@@ -258,7 +258,7 @@ class Reference:
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Commanded P and joint reference at times ``t`` [s] (IK of the path, eqs 7–9).
 
-        Memoised inside :func:`memoised_ik` (the arrays are then read-only).
+        Memoised inside :func:`memoised_ik` (each call gets arrays of its own).
 
         Returns:
             (p [m], q [rad], q̇ [rad/s], q̈ [rad/s²]), each ``t.shape + (3,)``.
@@ -267,13 +267,12 @@ class Reference:
         key = (self, arm.geometry(), t.shape, t.tobytes()) if _IK_MEMO.depth else None
         hit = _IK_MEMO.get(key) if key else None
         if hit is not None:
-            return hit[0], hit[1], hit[2], hit[3]
+            return hit[0].copy(), hit[1].copy(), hit[2].copy(), hit[3].copy()
         p, v, a = self.path.evaluate(t)
         q, qd, qdd = joint_motion(arm, p, v, a, self.branch)
-        out = (p, q, qd, qdd)
         if key:
-            _IK_MEMO.put(key, out)
-        return out
+            _IK_MEMO.put(key, (p.copy(), q.copy(), qd.copy(), qdd.copy()))
+        return p, q, qd, qdd
 
     @property
     def continuous_derivatives(self) -> int:
@@ -299,17 +298,17 @@ class Reference:
     def p_cmd(self, t: ArrayLike) -> NDArray[np.float64]:
         """The commanded point P at times ``t`` [s], ``t.shape + (3,)`` [m].
 
-        Memoised inside :func:`memoised_ik` (then read-only): every case of a study on this
-        reference samples it at the same times.
+        Memoised inside :func:`memoised_ik`: every case of a study on this reference samples it
+        at the same times.
         """
         t = np.asarray(t, dtype=float)
         key = (self, "p_cmd", t.shape, t.tobytes()) if _IK_MEMO.depth else None
         hit = _IK_MEMO.get(key) if key else None
         if hit is not None:
-            return hit[0]
+            return hit[0].copy()
         p = self.path.evaluate(t)[0]
         if key:
-            _IK_MEMO.put(key, (p,))
+            _IK_MEMO.put(key, (p.copy(),))
         return p
 
 
@@ -323,10 +322,10 @@ class _Memo:
     The keys: (reference, geometry, times) and (reference, "p_cmd", times). Every compensation,
     drive value and controller-model error of a study evaluates the same reference at the same
     times (a step table's nodes and midpoints): the IK is done once. The key holds the times'
-    bytes, so a hit is an exact match, and the arrays handed out are read-only. At most
-    :data:`IK_MEMO_BYTES` are kept; the oldest entries go first. It is in use only inside
-    :func:`memoised_ik` (``depth`` > 0), and emptied when the outermost such block ends: a
-    single run keeps nothing.
+    bytes, so a hit is an exact match; it keeps read-only copies and hands out copies of them,
+    so that no caller's array is shared. At most :data:`IK_MEMO_BYTES` are kept; the oldest
+    entries go first. It is in use only in a thread inside :func:`memoised_ik` (its ``depth``
+    there > 0), and emptied when the outermost such block ends: a single run keeps nothing.
     """
 
     def __init__(self, limit_bytes: int) -> None:
@@ -337,7 +336,16 @@ class _Memo:
         self._sizes: dict[tuple[object, ...], int] = {}
         self._kept = 0
         self._lock = threading.Lock()
-        self.depth = 0
+        self._local = threading.local()
+
+    @property
+    def depth(self) -> int:
+        """How many :func:`memoised_ik` blocks this thread is inside."""
+        return int(getattr(self._local, "depth", 0))
+
+    @depth.setter
+    def depth(self, value: int) -> None:
+        self._local.depth = value
 
     def get(self, key: tuple[object, ...]) -> tuple[NDArray[np.float64], ...] | None:
         with self._lock:
@@ -378,20 +386,17 @@ _IK_MEMO = _Memo(IK_MEMO_BYTES)
 
 @contextlib.contextmanager
 def memoised_ik() -> Iterator[None]:
-    """Memoise :meth:`Reference.at` and :meth:`Reference.p_cmd` inside the block.
+    """Memoise :meth:`Reference.at` and :meth:`Reference.p_cmd` inside the block, in this thread.
 
     For a study's many cases on few references; the memo is emptied when the outermost block
     ends.
     """
-    with _IK_MEMO._lock:
-        _IK_MEMO.depth += 1
+    _IK_MEMO.depth += 1  # this thread's
     try:
         yield
     finally:
-        with _IK_MEMO._lock:
-            _IK_MEMO.depth -= 1
-            last = _IK_MEMO.depth == 0
-        if last:
+        _IK_MEMO.depth -= 1
+        if _IK_MEMO.depth == 0:
             _IK_MEMO.clear()
 
 

@@ -365,9 +365,11 @@ def beside_parts(
     real drive's part comes without the paper drive's numerics, which need the robustness
     table the rest computes (:func:`with_paper_numerics` adds them).
     """
-    t0 = time.perf_counter()
-    shaping = shaping_study(model)
-    return shaping, time.perf_counter() - t0, _real_drive_part(drive or real.preset(), model)
+    with memoised_ik():  # its stages share the references' IK, as the rest's do
+        t0 = time.perf_counter()
+        shaping = shaping_study(model)
+        shaping_s = time.perf_counter() - t0
+        return shaping, shaping_s, _real_drive_part(drive or real.preset(), model)
 
 
 def run_reproduction(
