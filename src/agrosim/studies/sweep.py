@@ -352,14 +352,9 @@ def run_chunk(
     the first failing case raises, naming its values; else each failure is its row's status.
     ``limits_in_force`` are the client's limits, for a task that runs in another process.
     """
-    from agrosim.scenario.path import memoised_ik
-
-    with (
-        limits(
-            limits_in_force.memory_bytes if limits_in_force else None,
-            limits_in_force.adaptive_steps if limits_in_force else None,
-        ),
-        memoised_ik(),  # the chunk's cases share their references' IK
+    with limits(
+        limits_in_force.memory_bytes if limits_in_force else None,
+        limits_in_force.adaptive_steps if limits_in_force else None,
     ):
         return _run_chunk(engine, indexed_cases, model, nthread, runner, strict)
 
