@@ -246,3 +246,22 @@ def test_reproduce_refused_in_either_process_names_a_limit_that_would_do(tmp_pat
     assert parse_size(suggested) > 2 * 0.5 * 300e6, r.stderr
     ok = run("reproduce", "--quiet", "--max-memory", suggested, "--out", str(tmp_path / "o"))
     assert ok.returncode == 0, ok.stderr
+
+
+def test_reproduce_advice_names_only_what_reproduce_has(tmp_path):
+    """reproduce has no --timestep, --tail, --vmax or --amax: its refusals do not suggest them."""
+    from pathlib import Path
+
+    import agrosim
+
+    preset = Path(agrosim.__file__).parent / "model" / "data" / "drives" / "servo_harmonic.toml"
+    drive = tmp_path / "light_rotor.toml"  # its fastest mode needs a step below the study's
+    drive.write_text(
+        preset.read_text().replace("[6.1, 6.1, 4.4]", "[0.3, 0.3, 0.3]", 1), encoding="utf-8"
+    )
+    r = run("reproduce", "--quiet", "--drive", str(drive), "--out", str(tmp_path / "o"))
+    assert_one_line_error(r, "reproduce runs its studies at fixed steps; change the drive file")
+    assert "--timestep" not in r.stderr.split("; ", 1)[1].split("reproduce runs", 1)[1]
+    r = run("reproduce", "--quiet", "--max-memory", "300M", "--out", str(tmp_path / "o"))
+    assert "two processes, each with its share); raise --max-memory (e.g." in r.stderr, r.stderr
+    assert "--tail" not in r.stderr and "--vmax" not in r.stderr

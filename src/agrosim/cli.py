@@ -1371,6 +1371,12 @@ def _check_mujoco_gl() -> None:
 def _advice(exc: LimitError, a: argparse.Namespace) -> str:
     """What to change, in this command's flags, for a run refused by a limit."""
     if exc.setting == "timestep":
+        if not hasattr(a, "timestep"):  # reproduce: its studies run at steps of their own
+            what = "the drive file (--drive)" if getattr(a, "drive", None) else "the model"
+            return (
+                f"{a.command} runs its studies at fixed steps; change {what} so that its fastest "
+                "mode allows them, or study it with simulate or sweep, which choose their step"
+            )
         step = f" {exc.value:.6g}" if exc.value else ""
         return f"give --timestep{step} or less, or leave --timestep out to let the engine choose"
     if exc.setting == "adaptive_steps":
@@ -1393,11 +1399,14 @@ def _advice(exc: LimitError, a: argparse.Namespace) -> str:
     one_case = "chunk of 1 case " in text
     chunk = "use a smaller --chunk-size, " if "chunk" in text and not one_case else ""
     step = "a larger --timestep, " if getattr(a, "timestep", None) else ""
-    if a.command != "sweep" or one_case:
+    if not hasattr(a, "tail"):  # reproduce: the study's runs are its own
+        shorter = ""
+    elif a.command != "sweep" or one_case:
         shorter = "make the run shorter (--tail, --vmax, --amax), "
     else:
         shorter = "sweep fewer values, " if "a sweep of" in text else ""
-    return f"{chunk}{step}{shorter}or raise --max-memory (e.g. --max-memory{need})"
+    first = f"{chunk}{step}{shorter}"
+    return f"{first}{'or r' if first else 'r'}aise --max-memory (e.g. --max-memory{need})"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
