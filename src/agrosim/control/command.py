@@ -41,7 +41,14 @@ from agrosim.control.compensation import (
     relative_filter,
     torque_along,
 )
-from agrosim.control.motor import CELL_S, DEGREE, FORCING_NODE_S, ONE_SIDED_S, MotorLaw
+from agrosim.control.motor import (
+    CELL_S,
+    DEGREE,
+    FORCING_NODE_S,
+    ONE_SIDED_S,
+    MotorLaw,
+    inversion,
+)
 from agrosim.model import ArmParameters
 from agrosim.physics.drives import Drive
 from agrosim.physics.two_inertia import TwoInertiaDrive
@@ -569,9 +576,16 @@ def _step_means(
 
 
 def clear_cache() -> None:
-    """Forget every cached reference command and memoised IK (benchmarks measure cold builds)."""
+    """Forget every cached part of commands (benchmarks and the memory tests build them cold).
+
+    The reference tables, the memoised IK, the compensations' torques and filters and the
+    two-inertia inversions.
+    """
     _TABLES.clear()
     clear_ik_memo()
+    torque_along.cache_clear()
+    relative_filter.cache_clear()
+    inversion.cache_clear()
 
 
 def cached_bytes() -> int:

@@ -376,10 +376,6 @@ class _Memo:
             self._sizes.clear()
             self._kept = 0
 
-    @property
-    def kept_bytes(self) -> int:
-        return self._kept
-
 
 _IK_MEMO = _Memo(IK_MEMO_BYTES)
 

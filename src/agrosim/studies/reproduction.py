@@ -309,10 +309,11 @@ def real_drive_study(
     here, the same table), whose numerics this checks too (:func:`paper_drive_numerics`).
     """
     part = _real_drive_part(drive, model)
-    since = time.perf_counter()
+    t0 = time.perf_counter()
     if paper_robust is None:
         paper_robust = robustness(model=model)
-    return with_paper_numerics(part, paper_drive_numerics(model, paper_robust), since)
+    paper = paper_drive_numerics(model, paper_robust)
+    return with_paper_numerics(part, paper, time.perf_counter() - t0)
 
 
 def _real_drive_part(drive: TwoInertiaDrive, model: str | Path | None) -> RealDrive:
@@ -350,10 +351,10 @@ def paper_drive_numerics(
     return real.numerics(paper_robust, robustness(model=model, timestep_s=RK4_TIMESTEP_S / 2))
 
 
-def with_paper_numerics(part: RealDrive, paper: dict[str, float], since: float) -> RealDrive:
-    """``part`` with the paper drive's numerics added; its time grows by what they took."""
+def with_paper_numerics(part: RealDrive, paper: dict[str, float], took_s: float) -> RealDrive:
+    """``part`` with the paper drive's numerics added and ``took_s`` [s], their time, to its."""
     numerics = {**part.numerics, "paper_drive": paper}
-    return replace(part, numerics=numerics, elapsed_s=part.elapsed_s + time.perf_counter() - since)
+    return replace(part, numerics=numerics, elapsed_s=part.elapsed_s + took_s)
 
 
 def beside_parts(
@@ -449,7 +450,7 @@ def run_reproduction(
             paper_s = time.perf_counter() - t_paper
             shaping, shaping_s, part = other.result()
             tell(STAGES[7])
-            real_part = with_paper_numerics(part, paper, time.perf_counter() - paper_s)
+            real_part = with_paper_numerics(part, paper, paper_s)
         else:
             shaping = shaping_study(model)
             shaping_s = time.perf_counter() - parts[STAGES[6]]
